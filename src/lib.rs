@@ -2,3 +2,20 @@
 //! harness around it (Grob, Heussinger, Zippelius, PRE 89, 050201(R), 2014).
 //!
 //! See ARCHITECTURE.md for where each physical concern lives.
+
+pub mod boundary;
+pub mod cli;
+pub mod collide;
+pub mod contact;
+pub mod error;
+pub mod forces;
+pub mod integrator;
+pub mod measure;
+pub mod neighbours;
+pub mod prepare;
+pub mod protocol;
+pub mod simulation;
+pub mod state;
+pub mod stats;
+
+pub use error::{Error, Result};

@@ -1,0 +1,231 @@
+//! The engine: particles, box, contact law and pair list advanced together one time step at a
+//! time. A step is: half kick and drift ([`crate::integrator`]), advance the Lees-Edwards
+//! offset, rebuild the pair list if the displacement criterion asks, compute forces
+//! ([`crate::forces`]), half kick, check that the state is finite.
+
+use crate::boundary::LeesEdwards;
+use crate::contact::{ContactLaw, PairOutput};
+use crate::forces::{self, Execution};
+use crate::integrator;
+use crate::neighbours::PairList;
+use crate::state::{Particles, Role};
+use crate::{Error, Result};
+
+/// Default Verlet skin: chosen by measurement in `fricjam bench` (see README, "Time step and skin").
+pub const DEFAULT_SKIN: f64 = 0.3;
+
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    pub particles: Particles,
+    pub boundary: LeesEdwards,
+    pub law: ContactLaw,
+    pub dt: f64,
+    pub step: u64,
+    pub time: f64,
+    pub list: PairList,
+    /// Results of the last force evaluation, one per listed pair.
+    pub pair_forces: Vec<PairOutput>,
+    pub execution: Execution,
+}
+
+impl Simulation {
+    /// Set up: wrap, build the list and evaluate the initial forces without advancing the
+    /// tangential springs (as LAMMPS's setup).
+    pub fn new(
+        particles: Particles,
+        boundary: LeesEdwards,
+        law: ContactLaw,
+        dt: f64,
+        skin: f64,
+    ) -> Result<Self> {
+        Self::with_list(particles, boundary, law, dt, PairList::new(skin))
+    }
+
+    /// As [`Simulation::new`] with a configured (empty) pair list.
+    pub fn with_list(
+        particles: Particles,
+        boundary: LeesEdwards,
+        law: ContactLaw,
+        dt: f64,
+        list: PairList,
+    ) -> Result<Self> {
+        let skin = list.skin;
+        law.validate()?;
+        check_time_step(&law, &particles, dt)?;
+        if !(skin > 0.0 && skin.is_finite()) {
+            return Err(Error::invalid("skin", skin, "must be > 0"));
+        }
+        let min_side = boundary.lx.min(if boundary.periodic_y { boundary.ly } else { f64::INFINITY });
+        if 2.0 * (2.0 * particles.max_radius() + skin) >= min_side {
+            return Err(Error::invalid(
+                "box",
+                format!("{} x {}", boundary.lx, boundary.ly),
+                "each periodic side must exceed twice the largest diameter plus the skin",
+            ));
+        }
+        let mut sim = Simulation {
+            particles,
+            boundary,
+            law,
+            dt,
+            step: 0,
+            time: 0.0,
+            list,
+            pair_forces: Vec::new(),
+            execution: Execution::Parallel,
+        };
+        sim.list.rebuild(&mut sim.particles, &mut sim.boundary);
+        sim.compute_forces(false);
+        Ok(sim)
+    }
+
+    pub fn with_execution(mut self, exec: Execution) -> Self {
+        self.execution = exec;
+        self
+    }
+
+    /// Evaluate all forces at the current state; springs advance only if `advance_history`.
+    pub fn compute_forces(&mut self, advance_history: bool) {
+        forces::compute(
+            &mut self.particles,
+            &self.boundary,
+            &mut self.list,
+            &self.law,
+            self.dt,
+            advance_history,
+            &mut self.pair_forces,
+            self.execution,
+        );
+    }
+
+    /// Rebuild the pair list now if the skin criterion asks for it.
+    pub fn refresh_list(&mut self) {
+        if self.list.needs_rebuild(&self.particles, &self.boundary) {
+            self.list.rebuild(&mut self.particles, &mut self.boundary);
+        }
+    }
+
+    /// One velocity-Verlet step.
+    pub fn step(&mut self) -> Result<()> {
+        integrator::first_half(&mut self.particles, self.dt);
+        self.boundary.advance(self.dt);
+        self.refresh_list();
+        self.compute_forces(true);
+        integrator::second_half(&mut self.particles, self.dt);
+        self.step += 1;
+        self.time += self.dt;
+        self.check_finite()
+    }
+
+    pub fn run(&mut self, steps: u64) -> Result<()> {
+        for _ in 0..steps {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Change the imposed strain rate, shifting bulk velocities to the new streaming profile
+    /// (SPEC section 3): without the shift the boundary's velocity jump changes at once while
+    /// the bulk keeps the old profile, a shock that drives soft disks through each other.
+    pub fn set_shear_rate(&mut self, rate: f64, shift_velocities: bool) {
+        let old = self.boundary.shear_rate;
+        if shift_velocities {
+            let p = &mut self.particles;
+            for k in 0..p.len() {
+                if p.role[k] == Role::Bulk {
+                    p.vx[k] += (rate - old) * p.y[k];
+                }
+            }
+        }
+        self.boundary.shear_rate = rate;
+    }
+
+    /// The first particle with a non-finite position, velocity or spin, as an error.
+    pub fn check_finite(&self) -> Result<()> {
+        let p = &self.particles;
+        let sum: f64 = p.vx.iter().chain(&p.vy).chain(&p.omega).map(|v| v * 0.0).sum();
+        if sum == 0.0 {
+            return Ok(());
+        }
+        for k in 0..p.len() {
+            for (what, v) in [
+                ("position", p.x[k] + p.y[k]),
+                ("velocity", p.vx[k] + p.vy[k]),
+                ("angular velocity", p.omega[k]),
+                ("force", p.fx[k] + p.fy[k] + p.torque[k]),
+            ] {
+                if !v.is_finite() {
+                    return Err(Error::NonFinite {
+                        step: self.step,
+                        particle: k,
+                        id: p.id[k],
+                        what,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Spring of the pair with ids (a, b), oriented a-b (zero if not listed).
+    pub fn spring_between(&self, a: u32, b: u32) -> [f64; 2] {
+        let p = &self.particles;
+        for k in 0..self.list.len() {
+            let (ia, ib) = (p.id[self.list.i[k] as usize], p.id[self.list.j[k] as usize]);
+            let s = self.list.spring[k];
+            if ia == a && ib == b {
+                return s;
+            }
+            if ia == b && ib == a {
+                return [-s[0], -s[1]];
+            }
+        }
+        [0.0, 0.0]
+    }
+}
+
+/// Stability limits of the two-body normal and tangential (sticking) modes under the
+/// velocity-Verlet scheme, for the lightest pair present (SPEC section 7).
+pub fn time_step_limits(law: &ContactLaw, p: &Particles) -> (f64, f64) {
+    let mut normal = f64::INFINITY;
+    let mut tangential = f64::INFINITY;
+    // the smallest and largest disks bound the effective masses (masses may differ)
+    let mut kinds: Vec<(f64, f64, f64)> = (0..p.len())
+        .map(|k| (p.mass[k], p.radius[k], p.inertia(k)))
+        .collect();
+    kinds.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    kinds.dedup();
+    if kinds.len() > 16 {
+        // many distinct kinds: the extremes bound the effective masses
+        let last = kinds[kinds.len() - 1];
+        kinds = vec![kinds[0], last];
+    }
+    for a in &kinds {
+        for b in &kinds {
+            let inv_m = 1.0 / a.0 + 1.0 / b.0;
+            let inv_mt = inv_m + a.1 * a.1 / a.2 + b.1 * b.1 / b.2;
+            normal = normal.min(integrator::stability_limit(law.kn * inv_m, law.gamma_n * inv_m));
+            if !law.is_frictionless() {
+                tangential = tangential
+                    .min(integrator::stability_limit(law.kt * inv_mt, law.gamma_t * inv_mt));
+            }
+        }
+    }
+    (normal, tangential)
+}
+
+/// dt must be below the two-body stability limit (the tangential one when friction is on).
+pub fn check_time_step(law: &ContactLaw, p: &Particles, dt: f64) -> Result<()> {
+    let (normal, tangential) = time_step_limits(law, p);
+    let limit = normal.min(tangential);
+    if !(dt > 0.0 && dt < limit) {
+        return Err(Error::invalid(
+            "dt",
+            dt,
+            format!(
+                "must be in (0, {limit:.4}): the two-body stability limit of velocity Verlet for these k, gamma, m, I (normal {normal:.4}, tangential {tangential:.4})"
+            ),
+        ));
+    }
+    Ok(())
+}
