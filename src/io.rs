@@ -1,0 +1,108 @@
+//! Files: atomic writes (write to a temporary file, then rename, so a crash or a kill never
+//! leaves a half-written result), provenance (git revision), and HDF5 helpers shared by all
+//! writers. Every HDF5 output carries the seed, the resolved configuration and the git
+//! revision as root attributes.
+
+use crate::{Error, Result};
+use std::path::{Path, PathBuf};
+
+/// Write `bytes` to `path` through a temporary file in the same folder and a rename.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = temporary_path(path);
+    std::fs::write(&tmp, bytes).map_err(|e| Error::data(tmp.display(), format!("cannot write: {e}")))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::data(path.display(), format!("cannot rename into place: {e}")))
+}
+
+/// `DIR/.NAME.tmp` beside `path`.
+pub fn temporary_path(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp"))
+}
+
+/// The git revision of the source this binary was built from (set by build.rs), with
+/// "-dirty" when the tree had uncommitted changes.
+pub fn git_revision() -> &'static str {
+    env!("FRICJAM_GIT_REVISION")
+}
+
+/// Create an HDF5 file at a temporary path; [`finish_h5`] renames it into place.
+pub fn create_h5(path: &Path) -> Result<hdf5::File> {
+    let tmp = temporary_path(path);
+    hdf5::File::create(&tmp).map_err(|e| Error::data(tmp.display(), format!("cannot create HDF5 file: {e}")))
+}
+
+/// Close `file` (written at the temporary path of `path`) and move it into place.
+pub fn finish_h5(file: hdf5::File, path: &Path) -> Result<()> {
+    file.close().map_err(|e| Error::data(path.display(), format!("cannot close HDF5 file: {e}")))?;
+    let tmp = temporary_path(path);
+    std::fs::rename(&tmp, path).map_err(|e| Error::data(path.display(), format!("cannot rename into place: {e}")))
+}
+
+pub fn h5err(context: &str) -> impl Fn(hdf5::Error) -> Error + '_ {
+    move |e| Error::Other(format!("HDF5 ({context}): {e}"))
+}
+
+/// Root attributes every output carries: seed, resolved configuration (TOML), git revision,
+/// fricjam version.
+pub fn write_provenance(loc: &hdf5::Group, seed: u64, config_toml: &str) -> Result<()> {
+    write_attr_u64(loc, "seed", seed)?;
+    write_attr_str(loc, "config", config_toml)?;
+    write_attr_str(loc, "git_revision", git_revision())?;
+    write_attr_str(loc, "fricjam_version", env!("CARGO_PKG_VERSION"))
+}
+
+pub fn write_attr_str(loc: &hdf5::Group, name: &str, value: &str) -> Result<()> {
+    let v: hdf5::types::VarLenUnicode = value
+        .parse()
+        .map_err(|e| Error::Other(format!("attribute {name}: {e:?}")))?;
+    loc.new_attr::<hdf5::types::VarLenUnicode>()
+        .create(name)
+        .and_then(|a| a.write_scalar(&v))
+        .map_err(h5err(name))
+}
+
+pub fn write_attr_f64(loc: &hdf5::Group, name: &str, value: f64) -> Result<()> {
+    loc.new_attr::<f64>().create(name).and_then(|a| a.write_scalar(&value)).map_err(h5err(name))
+}
+
+pub fn write_attr_u64(loc: &hdf5::Group, name: &str, value: u64) -> Result<()> {
+    loc.new_attr::<u64>().create(name).and_then(|a| a.write_scalar(&value)).map_err(h5err(name))
+}
+
+/// A 1-D f64 dataset.
+pub fn write_f64(loc: &hdf5::Group, name: &str, data: &[f64]) -> Result<()> {
+    loc.new_dataset::<f64>()
+        .shape([data.len()])
+        .create(name)
+        .and_then(|d| d.write(data))
+        .map_err(h5err(name))
+}
+
+/// A 2-D f64 dataset of `rows` x `cols`, row-major.
+pub fn write_f64_2d(loc: &hdf5::Group, name: &str, rows: usize, cols: usize, data: &[f64]) -> Result<()> {
+    assert_eq!(data.len(), rows * cols);
+    loc.new_dataset::<f64>()
+        .shape([rows, cols])
+        .create(name)
+        .and_then(|d| d.write_raw(data))
+        .map_err(h5err(name))
+}
+
+pub fn read_f64(loc: &hdf5::Group, name: &str, file: &Path) -> Result<Vec<f64>> {
+    loc.dataset(name)
+        .and_then(|d| d.read_raw::<f64>())
+        .map_err(|e| Error::data(file.display(), format!("dataset {name}: {e}")))
+}
+
+pub fn read_attr_str(loc: &hdf5::Group, name: &str, file: &Path) -> Result<String> {
+    loc.attr(name)
+        .and_then(|a| a.read_scalar::<hdf5::types::VarLenUnicode>())
+        .map(|v| v.as_str().to_string())
+        .map_err(|e| Error::data(file.display(), format!("attribute {name}: {e}")))
+}
+
+pub fn read_attr_f64(loc: &hdf5::Group, name: &str, file: &Path) -> Result<f64> {
+    loc.attr(name)
+        .and_then(|a| a.read_scalar::<f64>())
+        .map_err(|e| Error::data(file.display(), format!("attribute {name}: {e}")))
+}
