@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = temporary_path(path);
     std::fs::write(&tmp, bytes).map_err(|e| Error::data(tmp.display(), format!("cannot write: {e}")))?;
+    std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(|e| Error::data(tmp.display(), format!("cannot sync: {e}")))?;
     std::fs::rename(&tmp, path).map_err(|e| Error::data(path.display(), format!("cannot rename into place: {e}")))
 }
 
@@ -25,16 +26,19 @@ pub fn git_revision() -> &'static str {
     env!("FRICJAM_GIT_REVISION")
 }
 
-/// Create an HDF5 file at a temporary path; [`finish_h5`] renames it into place.
-pub fn create_h5(path: &Path) -> Result<hdf5::File> {
+/// Write an HDF5 file through a temporary file and a rename: `fill` writes the content, every
+/// handle it opens is dropped when it returns, then the file is flushed, closed and renamed
+/// into place. A kill at any moment leaves either the old file or the new one.
+pub fn write_h5_atomically(path: &Path, fill: impl FnOnce(&hdf5::Group) -> Result<()>) -> Result<()> {
     let tmp = temporary_path(path);
-    hdf5::File::create(&tmp).map_err(|e| Error::data(tmp.display(), format!("cannot create HDF5 file: {e}")))
-}
-
-/// Close `file` (written at the temporary path of `path`) and move it into place.
-pub fn finish_h5(file: hdf5::File, path: &Path) -> Result<()> {
-    file.close().map_err(|e| Error::data(path.display(), format!("cannot close HDF5 file: {e}")))?;
-    let tmp = temporary_path(path);
+    {
+        let file = hdf5::File::create(&tmp).map_err(|e| Error::data(tmp.display(), format!("cannot create HDF5 file: {e}")))?;
+        fill(&file)?;
+        file.flush().map_err(|e| Error::data(tmp.display(), format!("cannot flush HDF5 file: {e}")))?;
+        file.close().map_err(|e| Error::data(tmp.display(), format!("cannot close HDF5 file: {e}")))?;
+    }
+    // the data must be on disk before the rename makes it the current file
+    std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(|e| Error::data(tmp.display(), format!("cannot sync: {e}")))?;
     std::fs::rename(&tmp, path).map_err(|e| Error::data(path.display(), format!("cannot rename into place: {e}")))
 }
 

@@ -5,7 +5,9 @@
 
 pub mod boundary;
 pub mod cli;
+pub mod checkpoint;
 pub mod collide;
+pub mod config;
 pub mod contact;
 pub mod error;
 pub mod forces;

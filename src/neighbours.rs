@@ -32,9 +32,10 @@ pub struct PairList {
     pub skin: f64,
     /// Largest listed distance, 2 a_max + skin.
     pub r_list: f64,
-    x0: Vec<f64>,
-    y0: Vec<f64>,
-    offset0: f64,
+    /// Positions and offset at the last build (for the displacement criterion).
+    pub x0: Vec<f64>,
+    pub y0: Vec<f64>,
+    pub offset0: f64,
     pub builds: u64,
     /// Reorder particles by cell at each build, for memory locality in the force loop.
     pub sort_particles: bool,
@@ -210,7 +211,8 @@ impl PairList {
         }
     }
 
-    fn build_incidence(&mut self, n: usize) {
+    /// Rebuild the per-particle incidence from the pair arrays (also used after a restore).
+    pub fn build_incidence(&mut self, n: usize) {
         let mut start = vec![0u32; n + 1];
         for k in 0..self.i.len() {
             start[self.i[k] as usize + 1] += 1;

@@ -4,6 +4,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod collide_cmd;
+pub mod run_cmd;
 pub mod shear_cmd;
 
 #[derive(Parser, Debug)]
@@ -19,6 +20,11 @@ pub enum Command {
     Collide(collide_cmd::CollideArgs),
     /// One strain-controlled measurement at a single rate.
     Shear(shear_cmd::ShearArgs),
+    /// Run a protocol from a TOML configuration or an embedded preset.
+    Run(run_cmd::RunArgs),
+    /// List or print the embedded presets.
+    #[command(subcommand)]
+    Preset(run_cmd::PresetCommand),
 }
 
 pub fn main() -> i32 {
@@ -26,6 +32,8 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Collide(a) => collide_cmd::run(a),
         Command::Shear(a) => shear_cmd::run(a),
+        Command::Run(a) => run_cmd::run(a),
+        Command::Preset(c) => run_cmd::preset(c),
     };
     match result {
         Ok(()) => 0,

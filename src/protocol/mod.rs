@@ -2,3 +2,4 @@
 //! `shear` is the single-rate measurement behind `fricjam shear`.
 
 pub mod shear;
+pub mod strain;

@@ -1,0 +1,143 @@
+//! Checkpoints: the complete engine state in one HDF5 file, so that a resumed run continues
+//! bit for bit (particles with their forces, the box, the pair list with its springs and
+//! build reference, the step counter). Written through a temporary file and a rename.
+
+use crate::boundary::LeesEdwards;
+use crate::contact::ContactLaw;
+use crate::io::{self, h5err};
+use crate::neighbours::PairList;
+use crate::simulation::Simulation;
+use crate::state::{Particles, Role};
+use crate::{Error, Result};
+use std::path::Path;
+
+fn write_u32(g: &hdf5::Group, name: &str, v: &[u32]) -> Result<()> {
+    g.new_dataset::<u32>().shape([v.len()]).create(name).and_then(|d| d.write(v)).map_err(h5err(name))
+}
+
+fn read_u32(g: &hdf5::Group, name: &str, file: &Path) -> Result<Vec<u32>> {
+    g.dataset(name)
+        .and_then(|d| d.read_raw::<u32>())
+        .map_err(|e| Error::data(file.display(), format!("checkpoint dataset {name}: {e}")))
+}
+
+/// Store the engine state in group `g`.
+pub fn write_simulation(g: &hdf5::Group, sim: &Simulation) -> Result<()> {
+    let p = &sim.particles;
+    write_u32(g, "id", &p.id)?;
+    for (name, v) in [
+        ("x", &p.x),
+        ("y", &p.y),
+        ("vx", &p.vx),
+        ("vy", &p.vy),
+        ("omega", &p.omega),
+        ("radius", &p.radius),
+        ("mass", &p.mass),
+        ("inertia_factor", &p.inertia_factor),
+        ("fx", &p.fx),
+        ("fy", &p.fy),
+        ("torque", &p.torque),
+    ] {
+        io::write_f64(g, name, v)?;
+    }
+    let roles: Vec<u32> = p.role.iter().map(|&r| r as u32).collect();
+    write_u32(g, "role", &roles)?;
+    let b = &sim.boundary;
+    io::write_attr_f64(g, "lx", b.lx)?;
+    io::write_attr_f64(g, "ly", b.ly)?;
+    io::write_attr_f64(g, "offset", b.offset)?;
+    io::write_attr_f64(g, "shear_rate", b.shear_rate)?;
+    io::write_attr_u64(g, "periodic_y", b.periodic_y as u64)?;
+    let l = &sim.law;
+    for (name, v) in [("kn", l.kn), ("kt", l.kt), ("gamma_n", l.gamma_n), ("gamma_t", l.gamma_t), ("mu", l.mu), ("dt", sim.dt), ("time", sim.time)] {
+        io::write_attr_f64(g, name, v)?;
+    }
+    io::write_attr_u64(g, "step", sim.step)?;
+    let list = &sim.list;
+    write_u32(g, "pair_i", &list.i)?;
+    write_u32(g, "pair_j", &list.j)?;
+    io::write_f64(g, "pair_image_x", &list.image_x)?;
+    io::write_f64(g, "pair_image_y", &list.image_y)?;
+    let springs: Vec<f64> = list.spring.iter().flat_map(|s| [s[0], s[1]]).collect();
+    io::write_f64(g, "pair_spring", &springs)?;
+    io::write_f64(g, "list_x0", &list.x0)?;
+    io::write_f64(g, "list_y0", &list.y0)?;
+    io::write_attr_f64(g, "list_offset0", list.offset0)?;
+    io::write_attr_f64(g, "list_skin", list.skin)?;
+    io::write_attr_f64(g, "list_r_list", list.r_list)?;
+    io::write_attr_u64(g, "list_builds", list.builds)?;
+    io::write_attr_u64(g, "list_sort_particles", list.sort_particles as u64)
+}
+
+fn attr_u64(g: &hdf5::Group, name: &str, file: &Path) -> Result<u64> {
+    g.attr(name)
+        .and_then(|a| a.read_scalar::<u64>())
+        .map_err(|e| Error::data(file.display(), format!("checkpoint attribute {name}: {e}")))
+}
+
+/// Restore the engine state stored by [`write_simulation`].
+pub fn read_simulation(g: &hdf5::Group, file: &Path) -> Result<Simulation> {
+    let f = |name: &str| io::read_f64(g, name, file);
+    let a = |name: &str| io::read_attr_f64(g, name, file);
+    let roles = read_u32(g, "role", file)?
+        .into_iter()
+        .map(|r| match r {
+            0 => Ok(Role::Bulk),
+            1 => Ok(Role::WallFixed),
+            2 => Ok(Role::WallMoving),
+            _ => Err(Error::data(file.display(), format!("checkpoint role {r} is not 0, 1 or 2"))),
+        })
+        .collect::<Result<Vec<Role>>>()?;
+    let particles = Particles {
+        id: read_u32(g, "id", file)?,
+        x: f("x")?,
+        y: f("y")?,
+        vx: f("vx")?,
+        vy: f("vy")?,
+        omega: f("omega")?,
+        radius: f("radius")?,
+        mass: f("mass")?,
+        inertia_factor: f("inertia_factor")?,
+        fx: f("fx")?,
+        fy: f("fy")?,
+        torque: f("torque")?,
+        role: roles,
+    };
+    let n = particles.len();
+    let boundary = LeesEdwards {
+        lx: a("lx")?,
+        ly: a("ly")?,
+        offset: a("offset")?,
+        shear_rate: a("shear_rate")?,
+        periodic_y: attr_u64(g, "periodic_y", file)? != 0,
+    };
+    let law = ContactLaw { kn: a("kn")?, kt: a("kt")?, gamma_n: a("gamma_n")?, gamma_t: a("gamma_t")?, mu: a("mu")? };
+    let springs = f("pair_spring")?;
+    let mut list = PairList::new(a("list_skin")?);
+    list.i = read_u32(g, "pair_i", file)?;
+    list.j = read_u32(g, "pair_j", file)?;
+    list.image_x = f("pair_image_x")?;
+    list.image_y = f("pair_image_y")?;
+    list.spring = springs.chunks(2).map(|c| [c[0], c[1]]).collect();
+    list.x0 = f("list_x0")?;
+    list.y0 = f("list_y0")?;
+    list.offset0 = a("list_offset0")?;
+    list.r_list = a("list_r_list")?;
+    list.builds = attr_u64(g, "list_builds", file)?;
+    list.sort_particles = attr_u64(g, "list_sort_particles", file)? != 0;
+    if list.j.len() != list.i.len() || list.spring.len() != list.i.len() || list.i.iter().chain(&list.j).any(|&k| k as usize >= n) {
+        return Err(Error::data(file.display(), "checkpoint pair list is inconsistent"));
+    }
+    list.build_incidence(n);
+    Ok(Simulation {
+        particles,
+        boundary,
+        law,
+        dt: a("dt")?,
+        step: attr_u64(g, "step", file)?,
+        time: a("time")?,
+        list,
+        pair_forces: Vec::new(),
+        execution: crate::forces::Execution::Parallel,
+    })
+}
