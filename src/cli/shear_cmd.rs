@@ -8,20 +8,20 @@ use clap::Args;
 pub struct ShearArgs {
     #[arg(long, default_value_t = 8000)]
     pub n: usize,
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub phi: f64,
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub rate: f64,
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub strain_wait: f64,
-    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
     pub strain_measure: f64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Time step; the default is 0.3 m_t/gamma_t, see README "Time step".
-    #[arg(long, default_value_t = DEFAULT_DT, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = DEFAULT_DT, allow_hyphen_values = true)]
     pub dt: f64,
-    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
     pub mu: f64,
     #[arg(long)]
     pub json: bool,

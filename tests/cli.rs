@@ -1,0 +1,71 @@
+//! The command line as scripts use it: JSON keys, exit codes, one-line errors naming the
+//! argument and its allowed range.
+
+use std::process::Command;
+
+fn fricjam(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_fricjam")).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).to_string(),
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
+}
+
+#[test]
+fn collide_json_has_the_documented_keys() {
+    let (code, out, err) = fricjam(&["collide", "--d1", "1", "--d2", "0.7", "--vn", "1e-3", "--vt", "2e-3", "--omega1", "-1e-3", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for key in ["contact_time", "e_n", "e_t", "v1", "v2", "omega1", "omega2"] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["v1"].as_array().unwrap().len(), 2);
+    // head-on: e_t is null (no incoming tangential velocity)
+    let (_, out, _) = fricjam(&["collide", "--d1", "1", "--d2", "1", "--vn", "1e-3", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v["e_t"].is_null());
+}
+
+#[test]
+fn shear_json_has_the_documented_keys() {
+    let (code, out, err) = fricjam(&["shear", "--n", "64", "--phi", "0.8", "--rate", "0.05", "--strain-wait", "0.1", "--strain-measure", "0.3", "--seed", "2", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for key in ["sigma_mean", "sigma_sem", "pressure_mean", "z_mean", "sliding_fraction", "steps", "wall_s", "atom_steps_per_s", "threads"] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["steps"].as_u64().unwrap(), 160);
+}
+
+#[test]
+fn bad_arguments_exit_2_with_the_argument_and_range_named() {
+    let base = ["shear", "--n", "64", "--phi", "0.8", "--rate", "0.01", "--strain-measure", "0.1"];
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--phi", "0"], "phi = 0: must be in (0, 0.9069)"),
+        (vec!["--phi", "0.95"], "phi = 0.95: must be in (0, 0.9069)"),
+        (vec!["--mu", "-1"], "mu = -1: must be >= 0"),
+        (vec!["--rate", "0"], "rate = 0: the strain rate must be > 0"),
+        (vec!["--dt", "0.3"], "dt = 0.3: must be in (0, 0.2910)"),
+        (vec!["--n", "63"], "n = 63: must be a positive multiple of 4"),
+    ];
+    for (extra, message) in cases {
+        let mut args: Vec<&str> = base.to_vec();
+        // later flags override earlier ones in clap only for repeated args: rebuild instead
+        for pair in extra.chunks(2) {
+            if let Some(pos) = args.iter().position(|a| *a == pair[0]) {
+                args[pos + 1] = pair[1];
+            } else {
+                args.extend_from_slice(pair);
+            }
+        }
+        let (code, _, err) = fricjam(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(message), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+        assert!(!err.contains("panicked"));
+    }
+    let (code, _, err) = fricjam(&["collide", "--d1", "1", "--d2", "1", "--vn", "-1"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("vn = -1"), "{err}");
+}
