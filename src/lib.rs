@@ -3,6 +3,7 @@
 //!
 //! See ARCHITECTURE.md for where each physical concern lives.
 
+pub mod analysis;
 pub mod boundary;
 pub mod cli;
 pub mod checkpoint;
@@ -13,7 +14,9 @@ pub mod error;
 pub mod forces;
 pub mod integrator;
 pub mod measure;
+pub mod model;
 pub mod neighbours;
+pub mod plot;
 pub mod prepare;
 pub mod io;
 pub mod protocol;

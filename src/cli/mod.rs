@@ -3,7 +3,9 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod analyze_cmd;
 pub mod collide_cmd;
+pub mod model_cmd;
 pub mod run_cmd;
 pub mod shear_cmd;
 
@@ -25,6 +27,10 @@ pub enum Command {
     /// List or print the embedded presets.
     #[command(subcommand)]
     Preset(run_cmd::PresetCommand),
+    /// The phenomenological model, eq. (1).
+    Model(model_cmd::ModelArgs),
+    /// Extract phi_c, phi_sigma, phi_eta and fit the model to run files.
+    Analyze(analyze_cmd::AnalyzeArgs),
 }
 
 pub fn main() -> i32 {
@@ -34,6 +40,8 @@ pub fn main() -> i32 {
         Command::Shear(a) => shear_cmd::run(a),
         Command::Run(a) => run_cmd::run(a),
         Command::Preset(c) => run_cmd::preset(c),
+        Command::Model(a) => model_cmd::run(a).map_err(crate::Error::Other),
+        Command::Analyze(a) => analyze_cmd::run(a).map_err(crate::Error::Other),
     };
     match result {
         Ok(()) => 0,
