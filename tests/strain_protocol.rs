@@ -257,3 +257,23 @@ fn small_sweep_summary_snapshot() {
     }
     insta::assert_snapshot!(table);
 }
+
+#[test]
+fn plot_writes_flow_curves_and_hysteresis_figures() {
+    let cfg = tiny_config("");
+    let dir = tempdir();
+    strain::run_all(&cfg, dir.path(), false, &Quiet).unwrap();
+    let out = dir.path().join("figs");
+    let file = strain::result_path(dir.path(), 0.8);
+    let st = Command::new(bin()).args(["plot", file.to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    for name in ["flow_curves.png", "flow_curves.svg", "hysteresis_phi_0p80000.png", "hysteresis_phi_0p80000.svg"] {
+        let meta = std::fs::metadata(out.join(name)).unwrap();
+        assert!(meta.len() > 1000, "{name} is nearly empty");
+    }
+    // a file that is not a result file is a clear error, not a panic
+    let bogus = dir.path().join("config.toml");
+    let st = Command::new(bin()).args(["plot", bogus.to_str().unwrap()]).output().unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&st.stderr).contains("config.toml"));
+}

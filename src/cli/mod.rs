@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 pub mod analyze_cmd;
 pub mod collide_cmd;
 pub mod model_cmd;
+pub mod plot_cmd;
 pub mod run_cmd;
 pub mod shear_cmd;
 
@@ -27,6 +28,8 @@ pub enum Command {
     /// List or print the embedded presets.
     #[command(subcommand)]
     Preset(run_cmd::PresetCommand),
+    /// Figures of run files: flow curves and hysteresis loops (PNG and SVG).
+    Plot(plot_cmd::PlotArgs),
     /// The phenomenological model, eq. (1).
     Model(model_cmd::ModelArgs),
     /// Extract phi_c, phi_sigma, phi_eta and fit the model to run files.
@@ -40,6 +43,7 @@ pub fn main() -> i32 {
         Command::Shear(a) => shear_cmd::run(a),
         Command::Run(a) => run_cmd::run(a),
         Command::Preset(c) => run_cmd::preset(c),
+        Command::Plot(a) => plot_cmd::run(a),
         Command::Model(a) => model_cmd::run(a).map_err(crate::Error::Other),
         Command::Analyze(a) => analyze_cmd::run(a).map_err(crate::Error::Other),
     };
