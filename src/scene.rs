@@ -143,3 +143,55 @@ impl Scene {
         }
     }
 }
+
+/// How to write a many-body scene with the engine (`fricjam scene generate`): a relaxed random
+/// packing of the paper's mixture, the streaming profile imposed, `preshear_steps` of engine
+/// dynamics so that contacts, springs-in-flight velocities and spins exist, then the state as
+/// a scene. The Lees-Edwards offset at the end of the pre-shear is `initial_strain * ly`
+/// (mod lx): the packing is relaxed again at the shifted start offset, so no overlap is
+/// created by moving the boundary.
+#[derive(Clone, Debug)]
+pub struct SceneRequest {
+    pub name: String,
+    pub n: usize,
+    pub phi: f64,
+    pub rate: f64,
+    pub mu: f64,
+    pub seed: u64,
+    pub dt: f64,
+    pub initial_strain: f64,
+    pub preshear_steps: u64,
+    pub steps: u64,
+    pub output_every: u64,
+}
+
+pub fn generate(req: &SceneRequest) -> Result<Scene> {
+    let (mut p, mut b) = crate::prepare::random_packing(req.n, req.phi, req.seed)?;
+    if !req.initial_strain.is_finite() {
+        return Err(Error::invalid("initial-strain", req.initial_strain, "must be finite"));
+    }
+    let start = (req.initial_strain - req.rate * req.preshear_steps as f64 * req.dt) * b.ly;
+    b.offset = start.rem_euclid(b.lx);
+    if b.offset != 0.0 {
+        let relaxed = crate::prepare::relax(p, b, 20_000)?;
+        p = relaxed.0;
+        b = relaxed.1;
+    }
+    b.shear_rate = req.rate;
+    crate::prepare::impose_profile(&mut p, req.rate);
+    let law = ContactLaw { mu: req.mu, ..ContactLaw::default() };
+    let mut sim = Simulation::new(p, b, law, req.dt, crate::simulation::DEFAULT_SKIN)?;
+    sim.run(req.preshear_steps)?;
+    let description = format!(
+        "{} disks (paper mixture 0.7/0.8/0.9/1.0), phi = {}, gamma_dot = {}, mu = {}, seed {}: relaxed random packing, streaming profile, {} engine steps of pre-shear; written by `fricjam scene generate` (fricjam {})",
+        req.n, req.phi, req.rate, req.mu, req.seed, req.preshear_steps, crate::io::git_revision()
+    );
+    let mut scene = Scene::from_simulation(&sim, &req.name, &description, req.steps, req.output_every);
+    // from_simulation computes offset/ly; keep the requested value when it is the same offset
+    let want = req.initial_strain * scene.box_.ly;
+    if (want.rem_euclid(scene.box_.lx) - sim.boundary.offset.rem_euclid(sim.boundary.lx)).abs() < 1e-9 {
+        scene.initial_strain = req.initial_strain;
+    }
+    scene.validate()?;
+    Ok(scene)
+}

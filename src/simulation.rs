@@ -26,6 +26,12 @@ pub struct Simulation {
     /// Results of the last force evaluation, one per listed pair.
     pub pair_forces: Vec<PairOutput>,
     pub execution: Execution,
+    /// Opt-in LAMMPS timing of the box tilt (default off): advance the Lees-Edwards offset
+    /// after the force computation instead of before it, so that the forces of step n see the
+    /// offset of step n-1, as LAMMPS `fix deform` (end_of_step) does (reference/SCENES.md 4).
+    /// Only for exact trajectory cross-checks against LAMMPS (`fricjam validate`); the default
+    /// uses the offset of the current positions.
+    pub lammps_tilt_lag: bool,
 }
 
 impl Simulation {
@@ -73,6 +79,7 @@ impl Simulation {
             list,
             pair_forces: Vec::new(),
             execution: Execution::Parallel,
+            lammps_tilt_lag: false,
         };
         sim.list.rebuild(&mut sim.particles, &mut sim.boundary);
         sim.compute_forces(false);
@@ -108,9 +115,14 @@ impl Simulation {
     /// One velocity-Verlet step.
     pub fn step(&mut self) -> Result<()> {
         integrator::first_half(&mut self.particles, self.dt);
-        self.boundary.advance(self.dt);
+        if !self.lammps_tilt_lag {
+            self.boundary.advance(self.dt);
+        }
         self.refresh_list();
         self.compute_forces(true);
+        if self.lammps_tilt_lag {
+            self.boundary.advance(self.dt);
+        }
         integrator::second_half(&mut self.particles, self.dt);
         self.step += 1;
         self.time += self.dt;
