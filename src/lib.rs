@@ -19,5 +19,6 @@ pub mod scene;
 pub mod simulation;
 pub mod state;
 pub mod stats;
+pub mod validate;
 
 pub use error::{Error, Result};

@@ -4,7 +4,9 @@
 use clap::{Parser, Subcommand};
 
 pub mod collide_cmd;
+pub mod scene_cmd;
 pub mod shear_cmd;
+pub mod validate_cmd;
 
 #[derive(Parser, Debug)]
 #[command(name = "fricjam", version, about = "DEM engine and validation harness for sheared frictional disks")]
@@ -19,6 +21,11 @@ pub enum Command {
     Collide(collide_cmd::CollideArgs),
     /// One strain-controlled measurement at a single rate.
     Shear(shear_cmd::ShearArgs),
+    /// Scenes for the LAMMPS cross-checks (reference/SCENES.md).
+    #[command(subcommand)]
+    Scene(scene_cmd::SceneCommand),
+    /// Compare the engine with the LAMMPS fixtures (exit 1 if a check fails).
+    Validate(validate_cmd::ValidateArgs),
 }
 
 pub fn main() -> i32 {
@@ -26,6 +33,8 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Collide(a) => collide_cmd::run(a),
         Command::Shear(a) => shear_cmd::run(a),
+        Command::Scene(c) => scene_cmd::run(c),
+        Command::Validate(a) => return validate_cmd::main(a),
     };
     match result {
         Ok(()) => 0,
