@@ -4,6 +4,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod collide_cmd;
+pub mod run_cmd;
 pub mod scene_cmd;
 pub mod shear_cmd;
 pub mod validate_cmd;
@@ -21,6 +22,11 @@ pub enum Command {
     Collide(collide_cmd::CollideArgs),
     /// One strain-controlled measurement at a single rate.
     Shear(shear_cmd::ShearArgs),
+    /// Run a protocol from a TOML configuration or an embedded preset.
+    Run(run_cmd::RunArgs),
+    /// List or print the embedded presets.
+    #[command(subcommand)]
+    Preset(run_cmd::PresetCommand),
     /// Scenes for the LAMMPS cross-checks (reference/SCENES.md).
     #[command(subcommand)]
     Scene(scene_cmd::SceneCommand),
@@ -33,6 +39,8 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Collide(a) => collide_cmd::run(a),
         Command::Shear(a) => shear_cmd::run(a),
+        Command::Run(a) => run_cmd::run(a),
+        Command::Preset(c) => run_cmd::preset(c),
         Command::Scene(c) => scene_cmd::run(c),
         Command::Validate(a) => return validate_cmd::main(a),
     };
