@@ -53,6 +53,7 @@ pub fn write_simulation(g: &hdf5::Group, sim: &Simulation) -> Result<()> {
         io::write_attr_f64(g, name, v)?;
     }
     io::write_attr_u64(g, "step", sim.step)?;
+    io::write_attr_u64(g, "lammps_tilt_lag", sim.lammps_tilt_lag as u64)?;
     let list = &sim.list;
     write_u32(g, "pair_i", &list.i)?;
     write_u32(g, "pair_j", &list.j)?;
@@ -138,6 +139,8 @@ pub fn read_simulation(g: &hdf5::Group, file: &Path) -> Result<Simulation> {
         time: a("time")?,
         list,
         pair_forces: Vec::new(),
+        // validation-only timing (fricjam validate), never part of a production run
+        lammps_tilt_lag: attr_u64(g, "lammps_tilt_lag", file)? != 0,
         execution: crate::forces::Execution::Parallel,
     })
 }

@@ -8,7 +8,9 @@ pub mod collide_cmd;
 pub mod model_cmd;
 pub mod plot_cmd;
 pub mod run_cmd;
+pub mod scene_cmd;
 pub mod shear_cmd;
+pub mod validate_cmd;
 
 #[derive(Parser, Debug)]
 #[command(name = "fricjam", version, about = "DEM engine and validation harness for sheared frictional disks")]
@@ -34,6 +36,11 @@ pub enum Command {
     Model(model_cmd::ModelArgs),
     /// Extract phi_c, phi_sigma, phi_eta and fit the model to run files.
     Analyze(analyze_cmd::AnalyzeArgs),
+    /// Scenes for the LAMMPS cross-checks (reference/SCENES.md).
+    #[command(subcommand)]
+    Scene(scene_cmd::SceneCommand),
+    /// Compare the engine with the LAMMPS fixtures (exit 1 if a check fails).
+    Validate(validate_cmd::ValidateArgs),
 }
 
 pub fn main() -> i32 {
@@ -46,6 +53,8 @@ pub fn main() -> i32 {
         Command::Plot(a) => plot_cmd::run(a),
         Command::Model(a) => model_cmd::run(a).map_err(crate::Error::Other),
         Command::Analyze(a) => analyze_cmd::run(a).map_err(crate::Error::Other),
+        Command::Scene(c) => scene_cmd::run(c),
+        Command::Validate(a) => return validate_cmd::main(a),
     };
     match result {
         Ok(()) => 0,
