@@ -200,3 +200,24 @@ fn collide_rejects_bad_input_with_the_argument_named() {
     s.law.mu = -1.0;
     assert!(collide(&s).unwrap_err().to_string().contains("mu"));
 }
+
+#[test]
+fn sticking_spring_follows_the_overdamped_oscillator_in_time() {
+    // x(t) = g0 (e^{l1 t} - e^{l2 t}) / (l1 - l2), l = -3 +- sqrt 3 (1/m_t = 6, beta_t = 3)
+    let (l1, l2) = (-3.0 + 3f64.sqrt(), -3.0 - 3f64.sqrt());
+    let (v0, vt, dt) = (1e-5, 1e-4, 1e-3);
+    let mut sim = setup(1.0, 0.8, v0, vt, 0.0, 0.0, 1e6, dt).simulation().unwrap();
+    let (mut worst, mut peak): (f64, f64) = (0.0, 0.0);
+    for _ in 0..2500 {
+        sim.step().unwrap();
+        let t = sim.time;
+        // the spring is the history of pair 1-2; its tangential (y) part is the displacement
+        let xi = sim.list.spring[0][1].abs();
+        let expected = vt * ((l1 * t).exp() - (l2 * t).exp()) / (l1 - l2);
+        worst = worst.max((xi - expected).abs());
+        peak = peak.max(expected);
+    }
+    // relative to the peak: O(dt) = 1e-3 x rate 6 from the damping jump at contact start, and
+    // the turn of the normal (vt pi / d ~ 4e-4 rad); 1e-2 leaves a factor ~1.5 over both
+    assert!(worst < 1e-2 * peak, "worst {worst:e} of peak {peak:e}");
+}

@@ -183,3 +183,51 @@ fn lees_edwards_image_shift_changes_no_force() {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// Lees-Edwards image invariance over random pairs straddling the sliding boundary: moving
+    /// particle k by (n_x L + n_y offset, n_y L) with v_x += n_y gamma_dot L, at any offset,
+    /// changes no force or torque.
+    #[test]
+    fn lees_edwards_image_invariance_of_random_pairs(
+        offset in 0.0..8.0f64, rate in -1.0..1.0f64, x0 in 0.0..8.0f64, angle in 0.0..std::f64::consts::TAU,
+        squeeze in 0.0..0.2f64, nx in -2i32..=2, ny in prop_oneof![Just(-1i32), Just(1i32)], k in 0usize..2,
+        wi in -1.0..1.0f64, wj in -1.0..1.0f64)
+    {
+        let (lx, ly) = (8.0, 8.0);
+        let r = 0.85 * (1.0 - squeeze);
+        // particle 0 near the top; particle 1 touches it, stored across the boundary when its
+        // contact position lies above the box (then it is seen through the sheared image)
+        let (xa, ya) = (x0, ly - 0.3);
+        let (x_img, y_img) = (xa + r * angle.cos(), ya + r * angle.sin().abs());
+        let (xb, yb) = if y_img >= ly { ((x_img - offset).rem_euclid(lx), y_img - ly) } else { (x_img.rem_euclid(lx), y_img) };
+        let mut p = Particles::from_positions(vec![xa, xb], vec![ya, yb], &[0.8, 0.9]);
+        p.omega = vec![wi, wj];
+        p.vx = vec![rate * ya, rate * yb];
+        let mut b = LeesEdwards::new(lx, ly, rate);
+        b.offset = offset;
+        let eval = |p: Particles| {
+            let mut s = Simulation::new(p, b.clone(), law(2.0), 0.05, 0.3).unwrap().with_execution(Execution::Serial);
+            s.list.sort_particles = false;
+            s.compute_forces(false);
+            let idx = s.particles.index_of_id();
+            (0..2).map(|id| (s.particles.fx[idx[id]], s.particles.fy[idx[id]], s.particles.torque[idx[id]])).collect::<Vec<_>>()
+        };
+        let base = eval(p.clone());
+        prop_assert!(base[0].0 != 0.0 || base[0].1 != 0.0, "the pair must touch");
+        let mut q = p.clone();
+        q.x[k] += nx as f64 * lx + ny as f64 * offset;
+        q.y[k] += ny as f64 * ly;
+        q.vx[k] += ny as f64 * rate * ly;
+        let moved = eval(q);
+        for id in 0..2 {
+            // round-off: coordinates shifted by up to ~3 L = 24 carry ~24 eps ~ 5e-15
+            let tol = 1e-12;
+            prop_assert!((base[id].0 - moved[id].0).abs() < tol);
+            prop_assert!((base[id].1 - moved[id].1).abs() < tol);
+            prop_assert!((base[id].2 - moved[id].2).abs() < tol);
+        }
+    }
+}
