@@ -12,6 +12,7 @@ pub mod forces;
 pub mod integrator;
 pub mod measure;
 pub mod neighbours;
+pub mod plot_stress;
 pub mod prepare;
 pub mod io;
 pub mod protocol;
@@ -19,5 +20,6 @@ pub mod scene;
 pub mod simulation;
 pub mod state;
 pub mod stats;
+pub mod walls;
 
 pub use error::{Error, Result};

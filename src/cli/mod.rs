@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 
 pub mod collide_cmd;
 pub mod shear_cmd;
+pub mod stress_cmd;
 
 #[derive(Parser, Debug)]
 #[command(name = "fricjam", version, about = "DEM engine and validation harness for sheared frictional disks")]
@@ -19,6 +20,8 @@ pub enum Command {
     Collide(collide_cmd::CollideArgs),
     /// One strain-controlled measurement at a single rate.
     Shear(shear_cmd::ShearArgs),
+    /// Stress-controlled shear between rough walls: a resumable (phi, sigma, sample) sweep.
+    Stress(stress_cmd::StressArgs),
 }
 
 pub fn main() -> i32 {
@@ -26,6 +29,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Collide(a) => collide_cmd::run(a),
         Command::Shear(a) => shear_cmd::run(a),
+        Command::Stress(a) => stress_cmd::run(a),
     };
     match result {
         Ok(()) => 0,

@@ -1,0 +1,886 @@
+//! Stress-controlled shear between rough walls (SPEC sections 4 and 7; the paper's Figs. 3,
+//! 4 and 6): the configuration, one (phi, sigma, sample) point, and resumable sweeps.
+//!
+//! A point: a random packing at phi (seeded by the master seed, phi and the sample index) is
+//! sheared with Lees-Edwards boundaries at `start_rate` (the largest rate of the inertial
+//! branch) for `start_strain`, then walls are frozen in ([`crate::walls`]) and the top wall is
+//! driven by sigma L e_x for at most `t_run`. Recorded: gamma_dot(t) = V / h every step for the
+//! jamming criterion and every `sample_interval` in the file, with the bulk stress, pressure,
+//! coordination and temperature; velocity and stress profiles averaged over
+//! `profile_interval` windows.
+//!
+//! tau_jam: the point is jammed once |gamma_dot| < `jam_threshold` has held for `jam_window`
+//! time units; tau_jam is the start of that window. A point that never jams gets
+//! tau_jam = t_run (the cut-off of the paper's Fig. 4) and `jammed = false`.
+//!
+//! Flow curve (Fig. 6): the time average of gamma_dot over the flowing part of each series,
+//! [f t_flow, t_flow) with t_flow = tau_jam (or t_run) and f = `flow_skip_fraction`.
+//!
+//! Sweeps: points are numbered phi-major, then sample, then sigma (so consecutive points share
+//! the start state, which is computed once). Each finished point is one HDF5 file written
+//! atomically to OUT/points/; a rerun skips points whose file exists and was made with the same
+//! point configuration (a file from a different configuration is an error, never silently
+//! reused). `PointSelection` runs one point or a shard, so points can be run as independent
+//! processes. The summary (CSV and HDF5) is written from whatever point files exist.
+
+use crate::contact::ContactLaw;
+use crate::io;
+use crate::prepare;
+use crate::simulation::{Simulation, DEFAULT_SKIN};
+use crate::stats;
+use crate::walls::{self, WallSystem, DEFAULT_WALL_THICKNESS};
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Bulk layer (between the wall layers) must be at least this many largest diameters thick:
+/// with fewer there is no bulk whose stress profile could be measured.
+pub const MIN_BULK_THICKNESS: f64 = 4.0;
+
+/// The `[stress]` section of a configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StressProtocol {
+    /// Imposed shear stresses (>= 0).
+    pub sigma: Vec<f64>,
+    /// Initial configurations per (phi, sigma) point (tau_jam is averaged over them).
+    pub samples: usize,
+    /// Wall layer thickness in units of d_max. Default 1.5: about two disks thick, no holes
+    /// at phi ~ 0.8, most disks left in the bulk (see `crate::walls`).
+    pub wall_thickness: f64,
+    /// Lees-Edwards rate of the start state: the largest rate of the inertial branch. Default
+    /// 1e-4: at phi = 0.7975, N = 1024 the strain-controlled stress is 3.2e-4 (z = 2.4,
+    /// inertial) at 1e-4 and 1.6e-3 (z = 3.0, plastic) at 3e-4 (SPEC 3 puts the drop at a few
+    /// 1e-4). 0 starts from the packing at rest.
+    pub start_rate: f64,
+    /// Strain sheared at `start_rate` before the walls are frozen. Default 1: the waiting
+    /// strain of the strain-controlled protocol (SPEC 3), long enough for the profile to form.
+    pub start_strain: f64,
+    /// Run length T_run. Default 4e4: the T of the paper's Fig. 4 (a comment in its source).
+    pub t_run: f64,
+    /// Jammed when |gamma_dot| < jam_threshold for `jam_window`. Default 1e-6: two decades
+    /// below the slowest inertial flow probed (sqrt(sigma/eta) = 1.8e-5 at sigma = 1e-5,
+    /// eta = 3e4) and far above the creep of an elastically held wall.
+    pub jam_threshold: f64,
+    /// Default 1e3 time units: longer than the elastic ringing of the wall on the packing
+    /// (periods ~ 2 pi sqrt(M / k L) ~ 10) and than the dips of slow inertial flow, short next to t_run.
+    pub jam_window: f64,
+    /// Stop a point once it is jammed (the rest of the series would be a packing at rest).
+    /// Default true: it saves nearly all the time in the jammed region.
+    pub stop_when_jammed: bool,
+    /// Time between recorded samples. Default 1: 4e4 samples per point, fine next to the
+    /// jam window (the criterion itself is checked every step).
+    pub sample_interval: f64,
+    /// Window of the averaged velocity and stress profiles. Default 100 time units.
+    pub profile_interval: f64,
+    /// Slabs of the gap for the profiles. Default 8 (a slab is then ~3 disks thick at N = 1024).
+    pub profile_bins: usize,
+    /// The flow average skips this fraction of the flowing part (memory of the start).
+    /// Default 0.1.
+    pub flow_skip_fraction: f64,
+    /// Bagnold coefficient eta (sigma = eta gamma_dot^2 on the inertial branch) used only to
+    /// check `jam_threshold`: a sigma whose inertial rate sqrt(sigma/eta) is below the threshold
+    /// is rejected (slow inertial flow would be called jammed), within 10x it is warned about.
+    /// Default 3e4: measured at phi = 0.7975, N = 1024 (3.2e-4 / (1e-4)^2); eta grows with phi,
+    /// so give the value at the densest phi of the sweep.
+    pub inertial_eta: f64,
+}
+
+impl Default for StressProtocol {
+    fn default() -> Self {
+        StressProtocol {
+            sigma: vec![1e-3],
+            samples: 1,
+            wall_thickness: DEFAULT_WALL_THICKNESS,
+            start_rate: 1e-4,
+            start_strain: 1.0,
+            t_run: 4e4,
+            jam_threshold: 1e-6,
+            jam_window: 1e3,
+            stop_when_jammed: true,
+            sample_interval: 1.0,
+            profile_interval: 100.0,
+            profile_bins: 8,
+            flow_skip_fraction: 0.1,
+            inertial_eta: 3e4,
+        }
+    }
+}
+
+fn positive(name: &str, v: f64) -> Result<()> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, v, "must be finite and > 0"))
+    }
+}
+
+impl StressProtocol {
+    /// Field-by-field checks (each error names the field and the allowed range).
+    pub fn validate(&self) -> Result<()> {
+        if self.sigma.is_empty() {
+            return Err(Error::invalid("stress.sigma", "[]", "give at least one imposed stress"));
+        }
+        for &s in &self.sigma {
+            if !(s >= 0.0 && s.is_finite()) {
+                return Err(Error::invalid("stress.sigma", s, "the imposed shear stress must be finite and >= 0"));
+            }
+        }
+        if self.samples == 0 {
+            return Err(Error::invalid("stress.samples", 0, "must be >= 1"));
+        }
+        if !(self.wall_thickness >= 1.0 && self.wall_thickness.is_finite()) {
+            return Err(Error::invalid(
+                "stress.wall_thickness",
+                self.wall_thickness,
+                "must be >= 1 (in d_max): a thinner layer has holes bulk disks escape through",
+            ));
+        }
+        if !(self.start_rate >= 0.0 && self.start_rate.is_finite()) {
+            return Err(Error::invalid("stress.start_rate", self.start_rate, "must be finite and >= 0"));
+        }
+        if !(self.start_strain >= 0.0 && self.start_strain.is_finite()) {
+            return Err(Error::invalid("stress.start_strain", self.start_strain, "must be finite and >= 0"));
+        }
+        if self.start_rate == 0.0 && self.start_strain > 0.0 {
+            return Err(Error::invalid("stress.start_strain", self.start_strain, "must be 0 when start_rate = 0 (no strain accrues at rest)"));
+        }
+        positive("stress.t_run", self.t_run)?;
+        positive("stress.jam_threshold", self.jam_threshold)?;
+        positive("stress.jam_window", self.jam_window)?;
+        if self.jam_window >= self.t_run {
+            return Err(Error::invalid(
+                "stress.jam_window",
+                self.jam_window,
+                format!("must be < t_run = {} (otherwise nothing can be called jammed)", self.t_run),
+            ));
+        }
+        positive("stress.sample_interval", self.sample_interval)?;
+        if self.sample_interval > self.jam_window {
+            return Err(Error::invalid("stress.sample_interval", self.sample_interval, format!("must be <= jam_window = {}", self.jam_window)));
+        }
+        if !(self.profile_interval >= self.sample_interval && self.profile_interval.is_finite()) {
+            return Err(Error::invalid("stress.profile_interval", self.profile_interval, format!("must be >= sample_interval = {}", self.sample_interval)));
+        }
+        if self.profile_bins == 0 || self.profile_bins > 1000 {
+            return Err(Error::invalid("stress.profile_bins", self.profile_bins, "must be in 1..=1000"));
+        }
+        if !(self.flow_skip_fraction >= 0.0 && self.flow_skip_fraction < 1.0) {
+            return Err(Error::invalid("stress.flow_skip_fraction", self.flow_skip_fraction, "must be in [0, 1)"));
+        }
+        positive("stress.inertial_eta", self.inertial_eta)?;
+        for &s in &self.sigma {
+            // sigma = 0: nothing flows, nothing to mislabel
+            if s > 0.0 {
+                let g = self.inertial_rate(s);
+                if g < self.jam_threshold {
+                    return Err(Error::invalid(
+                        "stress.jam_threshold",
+                        self.jam_threshold,
+                        format!(
+                            "must be below the inertial-branch rate sqrt(sigma/eta) = {g:.3e} of sigma = {s:e} (eta = {:e}): slow inertial flow would be called jammed",
+                            self.inertial_eta
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// gamma_dot = sqrt(sigma / eta) on the inertial branch.
+    pub fn inertial_rate(&self, sigma: f64) -> f64 {
+        (sigma / self.inertial_eta).sqrt()
+    }
+
+    /// Non-fatal concerns: stresses whose inertial rate is within 10x of the jam threshold.
+    pub fn warnings(&self) -> Vec<String> {
+        self.sigma
+            .iter()
+            .filter(|&&s| s > 0.0 && self.inertial_rate(s) < 10.0 * self.jam_threshold)
+            .map(|&s| {
+                format!(
+                    "stress.sigma = {s:e}: its inertial-branch rate sqrt(sigma/eta) = {:.2e} is within 10x of jam_threshold = {:e}; slow inertial flow may be called jammed",
+                    self.inertial_rate(s),
+                    self.jam_threshold
+                )
+            })
+            .collect()
+    }
+
+    /// Checks that need the system: n and every phi, the gap between the wall layers.
+    pub fn validate_for(&self, n: usize, phis: &[f64]) -> Result<()> {
+        self.validate()?;
+        let d = prepare::paper_diameters(n)?;
+        if phis.is_empty() {
+            return Err(Error::invalid("system.phi", "[]", "give at least one packing fraction"));
+        }
+        let d_max = d.iter().cloned().fold(0.0, f64::max);
+        for &phi in phis {
+            prepare::check_phi(phi)?;
+            let l = prepare::box_side(&d, phi);
+            let bulk = l - 2.0 * self.wall_thickness * d_max;
+            if bulk < MIN_BULK_THICKNESS * d_max {
+                return Err(Error::invalid(
+                    "stress.wall_thickness",
+                    self.wall_thickness,
+                    format!(
+                        "leaves a bulk layer of {bulk:.2} between the wall layers for n = {n}, phi = {phi} (L = {l:.2}); it must be >= {MIN_BULK_THICKNESS} d_max: use more disks or thinner walls"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One point of a sweep.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PointSpec {
+    pub index: usize,
+    pub phi: f64,
+    pub sigma: f64,
+    pub sample: usize,
+    /// Seed of the packing (from the master seed, phi and the sample).
+    pub seed: u64,
+}
+
+impl PointSpec {
+    pub fn file_name(&self) -> String {
+        format!("phi_{:.4}_sigma_{:.3e}_s{}.h5", self.phi, self.sigma, self.sample)
+    }
+    pub fn group_name(&self) -> String {
+        format!("phi_{:.4}_sigma_{:.3e}_s{}", self.phi, self.sigma, self.sample)
+    }
+}
+
+/// SplitMix64 of the master seed, phi and the sample: the packing seed of a start state.
+pub fn start_seed(master: u64, phi: f64, sample: usize) -> u64 {
+    let mut z = master
+        ^ phi.to_bits().wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (sample as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// All points, phi-major, then sample, then sigma.
+pub fn points(phis: &[f64], protocol: &StressProtocol, master_seed: u64) -> Vec<PointSpec> {
+    let mut out = Vec::new();
+    for &phi in phis {
+        for sample in 0..protocol.samples {
+            for &sigma in &protocol.sigma {
+                out.push(PointSpec {
+                    index: out.len(),
+                    phi,
+                    sigma,
+                    sample,
+                    seed: start_seed(master_seed, phi, sample),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Which points this process runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum PointSelection {
+    #[default]
+    All,
+    /// Only point K.
+    One(usize),
+    /// Shard k of m: the contiguous k-th of m equal blocks of points (contiguous, so a shard's
+    /// points share start states).
+    Shard { k: usize, m: usize },
+}
+
+impl PointSelection {
+    pub fn contains(&self, index: usize, total: usize) -> bool {
+        match *self {
+            PointSelection::All => true,
+            PointSelection::One(k) => index == k,
+            PointSelection::Shard { k, m } => {
+                let lo = k * total / m;
+                let hi = (k + 1) * total / m;
+                index >= lo && index < hi
+            }
+        }
+    }
+
+    pub fn validate(&self, total: usize) -> Result<()> {
+        match *self {
+            PointSelection::All => Ok(()),
+            PointSelection::One(k) if k < total => Ok(()),
+            PointSelection::One(k) => Err(Error::invalid("point", k, format!("must be in 0..{total}"))),
+            PointSelection::Shard { k, m } if m > 0 && k < m => Ok(()),
+            PointSelection::Shard { k, m } => Err(Error::invalid("points", format!("{k}/{m}"), "must be K/M with 0 <= K < M")),
+        }
+    }
+}
+
+/// The recorded series of one point.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Series {
+    pub t: Vec<f64>,
+    pub gamma_dot: Vec<f64>,
+    /// Accumulated strain: top-wall displacement / gap.
+    pub strain: Vec<f64>,
+    pub sigma_bulk: Vec<f64>,
+    pub sigma_xy_bulk: Vec<f64>,
+    /// -F_bulk,x / L_x: the stress the bulk exerts on the top wall.
+    pub sigma_wall: Vec<f64>,
+    pub pressure: Vec<f64>,
+    pub z: Vec<f64>,
+    pub temperature: Vec<f64>,
+    /// Centre times of the profile windows.
+    pub profile_t: Vec<f64>,
+    /// Slab centres (of the measuring region between the innermost wall centres), measured
+    /// from the bottom wall's centre line.
+    pub profile_y: Vec<f64>,
+    /// Row-major [window][slab].
+    pub vx_profile: Vec<f64>,
+    pub sigma_profile: Vec<f64>,
+}
+
+/// Result of one point.
+#[derive(Clone, Debug, Serialize)]
+pub struct PointResult {
+    pub spec: PointSpec,
+    pub geometry: walls::WallGeometry,
+    pub tau_jam: f64,
+    pub jammed: bool,
+    pub t_end: f64,
+    pub steps: u64,
+    /// Time average of gamma_dot over the flowing part and its block standard error (NaN
+    /// when the flowing part has fewer than 2 samples).
+    pub gamma_dot_flow: f64,
+    pub gamma_dot_flow_sem: f64,
+    /// Bulk stress over the flowing part.
+    pub sigma_bulk_flow: f64,
+    pub sigma_bulk_flow_sem: f64,
+    pub pressure_flow: f64,
+    pub z_flow: f64,
+    pub wall_s: f64,
+    #[serde(skip)]
+    pub series: Series,
+}
+
+/// The Lees-Edwards start state of (phi, sample): packing, streaming profile, sheared.
+pub fn start_state(n: usize, phi: f64, seed: u64, law: &ContactLaw, dt: f64, protocol: &StressProtocol) -> Result<Simulation> {
+    let (mut particles, mut boundary) = prepare::random_packing(n, phi, seed)?;
+    boundary.shear_rate = protocol.start_rate;
+    prepare::impose_profile(&mut particles, protocol.start_rate);
+    let mut sim = Simulation::new(particles, boundary, *law, dt, DEFAULT_SKIN)?;
+    if protocol.start_rate > 0.0 {
+        let steps = (protocol.start_strain / (protocol.start_rate * dt)).round() as u64;
+        sim.run(steps)?;
+    }
+    Ok(sim)
+}
+
+/// Tracks the jamming criterion step by step.
+#[derive(Clone, Debug)]
+struct JamDetector {
+    threshold: f64,
+    window: f64,
+    quiet_since: Option<f64>,
+}
+
+impl JamDetector {
+    /// Feed |gamma_dot| at time t; returns tau_jam once the window is complete.
+    fn update(&mut self, t: f64, gamma_dot: f64) -> Option<f64> {
+        if gamma_dot.abs() < self.threshold {
+            let q = *self.quiet_since.get_or_insert(t);
+            if t - q >= self.window - 1e-9 {
+                return Some(q);
+            }
+        } else {
+            self.quiet_since = None;
+        }
+        None
+    }
+}
+
+/// Run the stress-controlled part of one point from a start state.
+pub fn run_point(start: Simulation, spec: &PointSpec, protocol: &StressProtocol) -> Result<PointResult> {
+    let t0 = Instant::now();
+    let mut ws = WallSystem::from_sheared(start, protocol.wall_thickness, spec.sigma)?;
+    let dt = ws.sim.dt;
+    let steps_of = |t: f64| ((t / dt).round() as u64).max(1);
+    let total = steps_of(protocol.t_run);
+    let every = steps_of(protocol.sample_interval);
+    let profile_every = steps_of(protocol.profile_interval).max(every);
+    let bins = protocol.profile_bins;
+    let mut det = JamDetector {
+        threshold: protocol.jam_threshold,
+        window: protocol.jam_window,
+        quiet_since: None,
+    };
+    let mut s = Series {
+        profile_y: {
+            let g = &ws.geometry;
+            let h = (g.y_inner_top - g.y_inner_bottom) / bins as f64;
+            (0..bins).map(|b| g.y_inner_bottom - g.y_bottom + (b as f64 + 0.5) * h).collect()
+        },
+        ..Default::default()
+    };
+    let (mut acc_vx, mut acc_sig, mut acc_n) = (vec![0.0; bins], vec![0.0; bins], 0usize);
+    let mut acc_vx_n = vec![0usize; bins];
+    let mut window_start = 0.0;
+    let mut tau = None;
+    let record = |ws: &WallSystem, s: &mut Series, t: f64| -> walls::BulkSample {
+        let b = walls::bulk_sample(ws, bins);
+        s.t.push(t);
+        s.gamma_dot.push(ws.shear_rate());
+        s.strain.push(ws.displacement / ws.geometry.gap);
+        s.sigma_bulk.push(b.sigma);
+        s.sigma_xy_bulk.push(b.sigma_xy);
+        s.sigma_wall.push(-ws.wall_force / ws.geometry.lx);
+        s.pressure.push(b.pressure);
+        s.z.push(b.z);
+        s.temperature.push(b.temperature);
+        b
+    };
+    record(&ws, &mut s, 0.0);
+    det.update(0.0, ws.shear_rate());
+    for k in 1..=total {
+        ws.step()?;
+        let t = k as f64 * dt;
+        if tau.is_none() {
+            tau = det.update(t, ws.shear_rate());
+        }
+        if k % every == 0 {
+            let b = record(&ws, &mut s, t);
+            ws.check_contained()?;
+            for i in 0..bins {
+                acc_sig[i] += b.sigma_profile[i];
+                if b.vx_profile[i].is_finite() {
+                    acc_vx[i] += b.vx_profile[i];
+                    acc_vx_n[i] += 1;
+                }
+            }
+            acc_n += 1;
+        }
+        let stop = tau.is_some() && protocol.stop_when_jammed;
+        if (k % profile_every == 0 || stop || k == total) && acc_n > 0 {
+            s.profile_t.push(0.5 * (window_start + t));
+            for i in 0..bins {
+                s.sigma_profile.push(acc_sig[i] / acc_n as f64);
+                s.vx_profile.push(if acc_vx_n[i] > 0 { acc_vx[i] / acc_vx_n[i] as f64 } else { f64::NAN });
+            }
+            acc_vx.iter_mut().for_each(|v| *v = 0.0);
+            acc_sig.iter_mut().for_each(|v| *v = 0.0);
+            acc_vx_n.iter_mut().for_each(|v| *v = 0);
+            acc_n = 0;
+            window_start = t;
+        }
+        if stop {
+            break;
+        }
+    }
+    let t_end = ws.sim.time;
+    let (tau_jam, jammed) = match tau {
+        Some(t) => (t, true),
+        None => (protocol.t_run, false),
+    };
+    // flow averages over [f t_flow, t_flow)
+    let t_flow = tau_jam.min(t_end);
+    let lo = protocol.flow_skip_fraction * t_flow;
+    let sel: Vec<usize> = (0..s.t.len()).filter(|&i| s.t[i] >= lo && s.t[i] < t_flow).collect();
+    let pick = |v: &[f64]| sel.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+    let me = |v: &[f64]| {
+        if v.len() < 2 {
+            (f64::NAN, f64::NAN)
+        } else if v.len() < 2 * crate::protocol::shear::BLOCKS {
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64;
+            (m, (var / v.len() as f64).sqrt())
+        } else {
+            let e = stats::mean_error(v, crate::protocol::shear::BLOCKS);
+            (e.mean, e.sem)
+        }
+    };
+    let (g, gs) = me(&pick(&s.gamma_dot));
+    let (sb, sbs) = me(&pick(&s.sigma_bulk));
+    let (p, _) = me(&pick(&s.pressure));
+    let (z, _) = me(&pick(&s.z));
+    Ok(PointResult {
+        spec: spec.clone(),
+        geometry: ws.geometry.clone(),
+        tau_jam,
+        jammed,
+        t_end,
+        steps: ws.sim.step,
+        gamma_dot_flow: g,
+        gamma_dot_flow_sem: gs,
+        sigma_bulk_flow: sb,
+        sigma_bulk_flow_sem: sbs,
+        pressure_flow: p,
+        z_flow: z,
+        wall_s: t0.elapsed().as_secs_f64(),
+        series: s,
+    })
+}
+
+/// What identifies a point's result: everything that changes it (the sigma list and the
+/// number of samples do not, so a grid can be extended without recomputing).
+#[derive(Serialize)]
+struct PointKey<'a> {
+    n: usize,
+    phi: f64,
+    sigma: f64,
+    sample: usize,
+    seed: u64,
+    dt: f64,
+    law: &'a ContactLaw,
+    protocol: StressProtocol,
+}
+
+fn point_key(n: usize, spec: &PointSpec, law: &ContactLaw, dt: f64, protocol: &StressProtocol) -> String {
+    let mut p = protocol.clone();
+    p.sigma.clear();
+    p.samples = 0;
+    serde_json::to_string(&PointKey {
+        n,
+        phi: spec.phi,
+        sigma: spec.sigma,
+        sample: spec.sample,
+        seed: spec.seed,
+        dt,
+        law,
+        protocol: p,
+    })
+    .expect("point key serialises")
+}
+
+/// The scalar attributes of a point file.
+const POINT_ATTRS: [&str; 8] = [
+    "tau_jam",
+    "gamma_dot_flow",
+    "gamma_dot_flow_sem",
+    "sigma_bulk_flow",
+    "sigma_bulk_flow_sem",
+    "pressure_flow",
+    "z_flow",
+    "t_end",
+];
+
+fn write_point(path: &Path, r: &PointResult, key: &str, master_seed: u64, config_toml: &str) -> Result<()> {
+    let f = io::create_h5(path)?;
+    io::write_provenance(&f, master_seed, config_toml)?;
+    io::write_attr_str(&f, "point_key", key)?;
+    let g = f.create_group(&r.spec.group_name()).map_err(io::h5err("group"))?;
+    io::write_attr_f64(&g, "phi", r.spec.phi)?;
+    io::write_attr_f64(&g, "sigma", r.spec.sigma)?;
+    io::write_attr_u64(&g, "sample", r.spec.sample as u64)?;
+    io::write_attr_u64(&g, "point", r.spec.index as u64)?;
+    io::write_attr_u64(&g, "seed", r.spec.seed)?;
+    io::write_attr_u64(&g, "jammed", r.jammed as u64)?;
+    io::write_attr_u64(&g, "steps", r.steps)?;
+    let vals = [
+        r.tau_jam,
+        r.gamma_dot_flow,
+        r.gamma_dot_flow_sem,
+        r.sigma_bulk_flow,
+        r.sigma_bulk_flow_sem,
+        r.pressure_flow,
+        r.z_flow,
+        r.t_end,
+    ];
+    for (name, v) in POINT_ATTRS.iter().zip(vals) {
+        io::write_attr_f64(&g, name, v)?;
+    }
+    io::write_attr_f64(&g, "wall_s", r.wall_s)?;
+    let geo = &r.geometry;
+    for (name, v) in [
+        ("lx", geo.lx),
+        ("gap", geo.gap),
+        ("y_bottom", geo.y_bottom),
+        ("y_top", geo.y_top),
+        ("top_mass", geo.top_mass),
+    ] {
+        io::write_attr_f64(&g, name, v)?;
+    }
+    io::write_attr_u64(&g, "n_bulk", geo.n_bulk as u64)?;
+    io::write_attr_u64(&g, "n_top", geo.n_top as u64)?;
+    io::write_attr_u64(&g, "n_bottom", geo.n_bottom as u64)?;
+    let s = &r.series;
+    for (name, v) in [
+        ("t", &s.t),
+        ("gamma_dot", &s.gamma_dot),
+        ("strain", &s.strain),
+        ("sigma_bulk", &s.sigma_bulk),
+        ("sigma_xy_bulk", &s.sigma_xy_bulk),
+        ("sigma_wall", &s.sigma_wall),
+        ("pressure", &s.pressure),
+        ("z", &s.z),
+        ("temperature", &s.temperature),
+        ("profile_t", &s.profile_t),
+        ("profile_y", &s.profile_y),
+    ] {
+        io::write_f64(&g, name, v)?;
+    }
+    let (rows, cols) = (s.profile_t.len(), s.profile_y.len());
+    io::write_f64_2d(&g, "vx_profile", rows, cols, &s.vx_profile)?;
+    io::write_f64_2d(&g, "sigma_profile", rows, cols, &s.sigma_profile)?;
+    io::finish_h5(f, path)
+}
+
+/// The summary numbers of a finished point, read back from its file.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PointRecord {
+    pub index: usize,
+    pub phi: f64,
+    pub sigma: f64,
+    pub sample: usize,
+    pub seed: u64,
+    pub jammed: bool,
+    pub tau_jam: f64,
+    pub gamma_dot_flow: f64,
+    pub gamma_dot_flow_sem: f64,
+    pub sigma_bulk_flow: f64,
+    pub sigma_bulk_flow_sem: f64,
+    pub pressure_flow: f64,
+    pub z_flow: f64,
+    pub t_end: f64,
+}
+
+/// Read a point file: its key and its record.
+pub fn read_point(path: &Path, spec: &PointSpec) -> Result<(String, PointRecord)> {
+    let f = hdf5::File::open(path).map_err(|e| Error::data(path.display(), format!("cannot open: {e}")))?;
+    let key = io::read_attr_str(&f, "point_key", path)?;
+    let g = f
+        .group(&spec.group_name())
+        .map_err(|e| Error::data(path.display(), format!("group {}: {e}", spec.group_name())))?;
+    let mut v = [0.0; 8];
+    for (slot, name) in v.iter_mut().zip(POINT_ATTRS) {
+        *slot = io::read_attr_f64(&g, name, path)?;
+    }
+    let jammed = g
+        .attr("jammed")
+        .and_then(|a| a.read_scalar::<u64>())
+        .map_err(|e| Error::data(path.display(), format!("attribute jammed: {e}")))?
+        != 0;
+    Ok((
+        key,
+        PointRecord {
+            index: spec.index,
+            phi: spec.phi,
+            sigma: spec.sigma,
+            sample: spec.sample,
+            seed: spec.seed,
+            jammed,
+            tau_jam: v[0],
+            gamma_dot_flow: v[1],
+            gamma_dot_flow_sem: v[2],
+            sigma_bulk_flow: v[3],
+            sigma_bulk_flow_sem: v[4],
+            pressure_flow: v[5],
+            z_flow: v[6],
+            t_end: v[7],
+        },
+    ))
+}
+
+/// Read the recorded (t, gamma_dot) series of a point file.
+pub fn read_time_series(path: &Path, spec: &PointSpec) -> Result<(Vec<f64>, Vec<f64>)> {
+    let f = hdf5::File::open(path).map_err(|e| Error::data(path.display(), format!("cannot open: {e}")))?;
+    let g = f
+        .group(&spec.group_name())
+        .map_err(|e| Error::data(path.display(), format!("group {}: {e}", spec.group_name())))?;
+    Ok((io::read_f64(&g, "t", path)?, io::read_f64(&g, "gamma_dot", path)?))
+}
+
+/// tau_jam averaged over samples at one (phi, sigma).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GridCell {
+    pub phi: f64,
+    pub sigma: f64,
+    pub samples_done: usize,
+    pub jammed: usize,
+    pub tau_jam_mean: f64,
+    pub tau_jam_sem: f64,
+    pub gamma_dot_flow_mean: f64,
+}
+
+/// What a sweep did and what the output now holds.
+#[derive(Clone, Debug, Serialize)]
+pub struct SweepReport {
+    pub total_points: usize,
+    pub computed: Vec<usize>,
+    pub skipped: Vec<usize>,
+    pub records: Vec<PointRecord>,
+    pub grid: Vec<GridCell>,
+    pub points_dir: PathBuf,
+}
+
+pub fn points_dir(out: &Path) -> PathBuf {
+    out.join("points")
+}
+
+/// Run (or resume) a stress-controlled sweep over phi x sigma x sample; write each point to
+/// OUT/points/ and the summary to OUT/summary.csv, OUT/summary_grid.csv, OUT/summary.h5.
+#[allow(clippy::too_many_arguments)]
+pub fn run_sweep(
+    n: usize,
+    phis: &[f64],
+    law: &ContactLaw,
+    dt: f64,
+    seed: u64,
+    protocol: &StressProtocol,
+    out: &Path,
+    config_toml: &str,
+    selection: PointSelection,
+) -> Result<SweepReport> {
+    protocol.validate_for(n, phis)?;
+    law.validate()?;
+    let all = points(phis, protocol, seed);
+    selection.validate(all.len())?;
+    let dir = points_dir(out);
+    std::fs::create_dir_all(&dir).map_err(|e| Error::data(dir.display(), format!("cannot create: {e}")))?;
+    let (mut computed, mut skipped) = (Vec::new(), Vec::new());
+    let mut cached: Option<((u64, u64), Simulation)> = None;
+    for spec in all.iter().filter(|p| selection.contains(p.index, all.len())) {
+        let path = dir.join(spec.file_name());
+        let key = point_key(n, spec, law, dt, protocol);
+        if path.exists() {
+            let (old, _) = read_point(&path, spec)?;
+            if old != key {
+                return Err(Error::data(
+                    path.display(),
+                    "was written with a different configuration for this point; use a new output folder or remove the file",
+                ));
+            }
+            skipped.push(spec.index);
+            continue;
+        }
+        let start_key = (spec.phi.to_bits(), spec.seed);
+        let start = match &cached {
+            Some((k, s)) if *k == start_key => s.clone(),
+            _ => {
+                let s = start_state(n, spec.phi, spec.seed, law, dt, protocol)?;
+                cached = Some((start_key, s.clone()));
+                s
+            }
+        };
+        let r = run_point(start, spec, protocol)?;
+        write_point(&path, &r, &key, seed, config_toml)?;
+        computed.push(spec.index);
+    }
+    let (records, grid) = write_summary(n, phis, law, dt, seed, protocol, out, config_toml)?;
+    Ok(SweepReport {
+        total_points: all.len(),
+        computed,
+        skipped,
+        records,
+        grid,
+        points_dir: dir,
+    })
+}
+
+/// Collect the finished points of the configured grid and write the summary files.
+#[allow(clippy::too_many_arguments)]
+pub fn write_summary(
+    n: usize,
+    phis: &[f64],
+    law: &ContactLaw,
+    dt: f64,
+    seed: u64,
+    protocol: &StressProtocol,
+    out: &Path,
+    config_toml: &str,
+) -> Result<(Vec<PointRecord>, Vec<GridCell>)> {
+    let dir = points_dir(out);
+    let mut records = Vec::new();
+    for spec in points(phis, protocol, seed) {
+        let path = dir.join(spec.file_name());
+        if path.exists() {
+            let (key, rec) = read_point(&path, &spec)?;
+            if key == point_key(n, &spec, law, dt, protocol) {
+                records.push(rec);
+            }
+        }
+    }
+    let mut grid = Vec::new();
+    for &phi in phis {
+        for &sigma in &protocol.sigma {
+            let taus: Vec<&PointRecord> = records.iter().filter(|r| r.phi == phi && r.sigma == sigma).collect();
+            let k = taus.len();
+            let mean = |f: &dyn Fn(&PointRecord) -> f64| {
+                let v: Vec<f64> = taus.iter().map(|r| f(r)).filter(|x| x.is_finite()).collect();
+                if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 }
+            };
+            let m = mean(&|r| r.tau_jam);
+            let sem = if k > 1 {
+                (taus.iter().map(|r| (r.tau_jam - m).powi(2)).sum::<f64>() / ((k - 1) * k) as f64).sqrt()
+            } else {
+                f64::NAN
+            };
+            grid.push(GridCell {
+                phi,
+                sigma,
+                samples_done: k,
+                jammed: taus.iter().filter(|r| r.jammed).count(),
+                tau_jam_mean: m,
+                tau_jam_sem: sem,
+                gamma_dot_flow_mean: mean(&|r| r.gamma_dot_flow),
+            });
+        }
+    }
+    let mut csv = String::from("point,phi,sigma,sample,seed,jammed,tau_jam,gamma_dot_flow,gamma_dot_flow_sem,sigma_bulk_flow,sigma_bulk_flow_sem,pressure_flow,z_flow,t_end\n");
+    for r in &records {
+        csv += &format!(
+            "{},{},{:e},{},{},{},{},{:e},{:e},{:e},{:e},{:e},{},{}\n",
+            r.index, r.phi, r.sigma, r.sample, r.seed, r.jammed as u8, r.tau_jam, r.gamma_dot_flow, r.gamma_dot_flow_sem,
+            r.sigma_bulk_flow, r.sigma_bulk_flow_sem, r.pressure_flow, r.z_flow, r.t_end
+        );
+    }
+    write_private(&out.join("summary.csv"), csv.as_bytes())?;
+    let mut gcsv = String::from("phi,sigma,samples_done,jammed,tau_jam_mean,tau_jam_sem,gamma_dot_flow_mean\n");
+    for c in &grid {
+        gcsv += &format!(
+            "{},{:e},{},{},{},{},{:e}\n",
+            c.phi, c.sigma, c.samples_done, c.jammed, c.tau_jam_mean, c.tau_jam_sem, c.gamma_dot_flow_mean
+        );
+    }
+    write_private(&out.join("summary_grid.csv"), gcsv.as_bytes())?;
+    let path = out.join("summary.h5");
+    let tmp = private_tmp(&path);
+    let f = hdf5::File::create(&tmp).map_err(|e| Error::data(tmp.display(), format!("cannot create HDF5 file: {e}")))?;
+    io::write_provenance(&f, seed, config_toml)?;
+    io::write_f64(&f, "phi", phis)?;
+    io::write_f64(&f, "sigma", &protocol.sigma)?;
+    let (np, ns) = (phis.len(), protocol.sigma.len());
+    io::write_f64_2d(&f, "tau_jam_mean", np, ns, &grid.iter().map(|c| c.tau_jam_mean).collect::<Vec<_>>())?;
+    io::write_f64_2d(&f, "tau_jam_sem", np, ns, &grid.iter().map(|c| c.tau_jam_sem).collect::<Vec<_>>())?;
+    io::write_f64_2d(&f, "samples_done", np, ns, &grid.iter().map(|c| c.samples_done as f64).collect::<Vec<_>>())?;
+    io::write_f64_2d(&f, "gamma_dot_flow_mean", np, ns, &grid.iter().map(|c| c.gamma_dot_flow_mean).collect::<Vec<_>>())?;
+    let pts = f.create_group("points").map_err(io::h5err("points"))?;
+    let col = |g: &dyn Fn(&PointRecord) -> f64| records.iter().map(g).collect::<Vec<f64>>();
+    io::write_f64(&pts, "phi", &col(&|r| r.phi))?;
+    io::write_f64(&pts, "sigma", &col(&|r| r.sigma))?;
+    io::write_f64(&pts, "sample", &col(&|r| r.sample as f64))?;
+    io::write_f64(&pts, "tau_jam", &col(&|r| r.tau_jam))?;
+    io::write_f64(&pts, "jammed", &col(&|r| r.jammed as u8 as f64))?;
+    io::write_f64(&pts, "gamma_dot_flow", &col(&|r| r.gamma_dot_flow))?;
+    io::write_f64(&pts, "gamma_dot_flow_sem", &col(&|r| r.gamma_dot_flow_sem))?;
+    io::write_f64(&pts, "sigma_bulk_flow", &col(&|r| r.sigma_bulk_flow))?;
+    f.close().map_err(|e| Error::data(path.display(), format!("cannot close HDF5 file: {e}")))?;
+    std::fs::rename(&tmp, &path).map_err(|e| Error::data(path.display(), format!("cannot rename into place: {e}")))?;
+    Ok((records, grid))
+}
+
+/// A temporary name private to this process: shards of one sweep may rewrite the summary at
+/// the same time, and each rename then installs one complete file.
+fn private_tmp(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+}
+
+fn write_private(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = private_tmp(path);
+    std::fs::write(&tmp, bytes).map_err(|e| Error::data(tmp.display(), format!("cannot write: {e}")))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::data(path.display(), format!("cannot rename into place: {e}")))
+}

@@ -1,0 +1,450 @@
+//! Rough walls for stress-controlled shear (SPEC sections 4 and 7): the geometry, the
+//! equation of motion of the top wall, and read-only measurements in the bulk between the
+//! walls. The protocol around it (start state, time series, tau_jam, sweeps) lives in
+//! [`crate::protocol::stress`].
+//!
+//! Choices (each is a documented default, not physics from the paper):
+//! - **Layer thickness.** From a Lees-Edwards packing of N disks at packing fraction phi in an
+//!   L x L box (phi counts all N disks over L^2, SPEC 7) the disks with centre y < t become the
+//!   bottom wall and those with y >= L - t the top wall, t = `thickness` d_max with the default
+//!   [`DEFAULT_WALL_THICKNESS`] = 1.5: a layer one and a half of the largest diameters deep is
+//!   about two disks thick, so it has no hole a bulk disk fits through at phi ~ 0.8 (a
+//!   bulk disk that still gets behind a wall is reported as an error, [`WallSystem::check_contained`]),
+//!   while keeping most of the disks in the bulk. The box becomes periodic in x only
+//!   (`periodic_y = false`); contacts that went across y = 0 / L are dropped.
+//! - **Gap.** The gap h runs between the walls' mean centre lines, y_t - y_b (SPEC 7); the
+//!   shear rate is gamma_dot = V / h with V the top wall's velocity, bottom wall at rest.
+//! - **Wall mass.** The top wall is one rigid body of mass M = sum of its disks' masses
+//!   (SPEC 7; M ~ 1.5 L phi / <pi d^2/4> ~ 2.6 L for the paper's mixture), moving in x only.
+//!   Its disks do not spin and keep their relative positions; y is fixed (constant gap, constant
+//!   phi). A lighter wall would make the driven body stiffer than the packing it shears; a
+//!   heavier one would add inertia that the paper's setup does not have.
+//! - **Equation of motion.** M dV/dt = sigma L_x + F_bulk,x, F_bulk,x the x force of all disks
+//!   that are not part of the top wall on its disks (its internal contacts cancel and are left
+//!   out exactly). Integrated in the same velocity-Verlet order as the disks (LAMMPS
+//!   nve/sphere): half kick V += dt/2 (F/M), drift every top-wall disk by V dt (their v_x is set
+//!   to V, so contacts see the wall's half-step velocity as they see the disks'), forces,
+//!   half kick. With no bulk contact this is exact: V = V0 + sigma L_x t / M.
+//!
+//! Measurements ([`bulk_sample`]) are slab averages over the bulk between the innermost wall
+//! centres (planes through a wall layer would cut its rigid-body constraint forces): a contact's virial r_ij F_ij
+//! is shared among the slabs its branch vector crosses, in proportion to the length inside
+//! each (the Irving-Kirkwood / method-of-planes average), and the kinetic part uses
+//! velocities relative to the slab's mean v_x. The shear stress is sigma = -P_yx: the x force
+//! per length that the material below a horizontal plane exerts on the material above, i.e.
+//! the x-momentum flux in y. That is the component the wall's momentum balance fixes; -P_xy
+//! differs from it by the torques the walls absorb (wall disks do not spin) and is recorded
+//! alongside.
+
+use crate::boundary::LeesEdwards;
+use crate::integrator;
+use crate::simulation::Simulation;
+use crate::state::{Particles, Role};
+use crate::{Error, Result};
+
+/// Default wall layer thickness in units of the largest diameter (see the module header).
+pub const DEFAULT_WALL_THICKNESS: f64 = 1.5;
+
+/// Where the walls are and what they weigh.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct WallGeometry {
+    pub lx: f64,
+    /// Mean centre line of the bottom wall's disks.
+    pub y_bottom: f64,
+    /// Mean centre line of the top wall's disks.
+    pub y_top: f64,
+    /// h = y_top - y_bottom.
+    pub gap: f64,
+    /// Lowest bottom-wall centre and highest top-wall centre: a bulk disk beyond them escaped.
+    pub y_min: f64,
+    pub y_max: f64,
+    /// Highest bottom-wall centre and lowest top-wall centre: the measuring region between
+    /// them is crossed by no bond internal to a wall (see [`bulk_sample`]).
+    pub y_inner_bottom: f64,
+    pub y_inner_top: f64,
+    pub n_bottom: usize,
+    pub n_top: usize,
+    pub n_bulk: usize,
+    /// Mass of the top wall, the sum of its disks' masses.
+    pub top_mass: f64,
+}
+
+impl WallGeometry {
+    /// Geometry of particles whose roles are already set.
+    pub fn of(p: &Particles, lx: f64) -> Result<Self> {
+        let (mut sb, mut nb, mut st, mut nt, mut m) = (0.0, 0usize, 0.0, 0usize, 0.0);
+        let (mut y_min, mut y_max) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut y_ib, mut y_it) = (f64::NEG_INFINITY, f64::INFINITY);
+        for k in 0..p.len() {
+            match p.role[k] {
+                Role::WallFixed => {
+                    sb += p.y[k];
+                    nb += 1;
+                    y_min = y_min.min(p.y[k]);
+                    y_ib = y_ib.max(p.y[k]);
+                }
+                Role::WallMoving => {
+                    st += p.y[k];
+                    nt += 1;
+                    m += p.mass[k];
+                    y_max = y_max.max(p.y[k]);
+                    y_it = y_it.min(p.y[k]);
+                }
+                Role::Bulk => {}
+            }
+        }
+        if nb == 0 || nt == 0 {
+            return Err(Error::invalid(
+                "walls",
+                format!("{nb} bottom, {nt} top disks"),
+                "each wall needs at least one disk",
+            ));
+        }
+        let (y_bottom, y_top) = (sb / nb as f64, st / nt as f64);
+        if y_it <= y_ib {
+            return Err(Error::invalid(
+                "gap",
+                y_it - y_ib,
+                "the lowest top-wall disk must lie above the highest bottom-wall disk",
+            ));
+        }
+        Ok(WallGeometry {
+            lx,
+            y_bottom,
+            y_top,
+            gap: y_top - y_bottom,
+            y_min,
+            y_max,
+            y_inner_bottom: y_ib,
+            y_inner_top: y_it,
+            n_bottom: nb,
+            n_top: nt,
+            n_bulk: p.len() - nb - nt,
+            top_mass: m,
+        })
+    }
+}
+
+/// A packing between a resting bottom wall and a top wall driven by the stress sigma.
+#[derive(Clone, Debug)]
+pub struct WallSystem {
+    pub sim: Simulation,
+    pub geometry: WallGeometry,
+    /// Imposed shear stress; the driving force is sigma L_x e_x.
+    pub sigma: f64,
+    /// Velocity V of the top wall (x).
+    pub velocity: f64,
+    /// Distance the top wall has moved since the start.
+    pub displacement: f64,
+    /// x force on the top wall from everything else, at the last force evaluation.
+    pub wall_force: f64,
+}
+
+impl WallSystem {
+    /// Walls from particles whose roles are set, in a box [0, lx) x [0, ly) periodic in x only.
+    /// The top wall starts with velocity `top_velocity`, the bottom wall at rest; bulk
+    /// velocities are taken as given.
+    pub fn new(
+        mut particles: Particles,
+        lx: f64,
+        ly: f64,
+        law: crate::contact::ContactLaw,
+        dt: f64,
+        skin: f64,
+        sigma: f64,
+        top_velocity: f64,
+    ) -> Result<Self> {
+        if !(sigma.is_finite() && sigma >= 0.0) {
+            return Err(Error::invalid("sigma", sigma, "the imposed shear stress must be finite and >= 0"));
+        }
+        let geometry = WallGeometry::of(&particles, lx)?;
+        set_wall_velocities(&mut particles, top_velocity);
+        let mut boundary = LeesEdwards::new(lx, ly, 0.0);
+        boundary.periodic_y = false;
+        let sim = Simulation::new(particles, boundary, law, dt, skin)?;
+        let wall_force = top_wall_force(&sim);
+        Ok(WallSystem {
+            sim,
+            geometry,
+            sigma,
+            velocity: top_velocity,
+            displacement: 0.0,
+            wall_force,
+        })
+    }
+
+    /// Freeze walls into a Lees-Edwards-sheared packing (see the module header): disks with
+    /// y < t are the bottom wall, y >= L - t the top wall, t = `thickness` d_max. Velocities
+    /// go to the frame of the bottom wall (v_x -= gamma_dot y_b); the top wall takes the
+    /// streaming velocity at its centre line, gamma_dot h, so the flow profile carries over.
+    /// Contact springs of pairs that stay neighbours are kept.
+    pub fn from_sheared(mut sim: Simulation, thickness: f64, sigma: f64) -> Result<Self> {
+        if !(sigma.is_finite() && sigma >= 0.0) {
+            return Err(Error::invalid("sigma", sigma, "the imposed shear stress must be finite and >= 0"));
+        }
+        let rate = sim.boundary.shear_rate;
+        let ly = sim.boundary.ly;
+        {
+            let b = sim.boundary.clone();
+            let p = &mut sim.particles;
+            b.wrap_all(&mut p.x, &mut p.y, &mut p.vx);
+        }
+        let t = thickness * 2.0 * sim.particles.max_radius();
+        {
+            let p = &mut sim.particles;
+            for k in 0..p.len() {
+                p.role[k] = if p.y[k] < t {
+                    Role::WallFixed
+                } else if p.y[k] >= ly - t {
+                    Role::WallMoving
+                } else {
+                    Role::Bulk
+                };
+            }
+        }
+        let geometry = WallGeometry::of(&sim.particles, sim.boundary.lx)?;
+        let top_velocity = rate * geometry.gap;
+        {
+            let p = &mut sim.particles;
+            for k in 0..p.len() {
+                if p.role[k] == Role::Bulk {
+                    p.vx[k] -= rate * geometry.y_bottom;
+                }
+            }
+            set_wall_velocities(p, top_velocity);
+        }
+        sim.boundary.periodic_y = false;
+        sim.boundary.shear_rate = 0.0;
+        sim.boundary.offset = 0.0;
+        // image codes across y are no longer valid: rebuild now (springs carry over by id)
+        sim.list.rebuild(&mut sim.particles, &mut sim.boundary);
+        sim.compute_forces(false);
+        let wall_force = top_wall_force(&sim);
+        Ok(WallSystem {
+            sim,
+            geometry,
+            sigma,
+            velocity: top_velocity,
+            displacement: 0.0,
+            wall_force,
+        })
+    }
+
+    /// gamma_dot = V / h.
+    pub fn shear_rate(&self) -> f64 {
+        self.velocity / self.geometry.gap
+    }
+
+    /// Driving force sigma L_x plus the force of the rest on the top wall.
+    fn wall_total_force(&self) -> f64 {
+        self.sigma * self.geometry.lx + self.wall_force
+    }
+
+    /// One velocity-Verlet step of disks and top wall (see the module header).
+    pub fn step(&mut self) -> Result<()> {
+        let dt = self.sim.dt;
+        let inv_m = 1.0 / self.geometry.top_mass;
+        integrator::first_half(&mut self.sim.particles, dt);
+        self.velocity += 0.5 * dt * self.wall_total_force() * inv_m;
+        let dx = dt * self.velocity;
+        {
+            let p = &mut self.sim.particles;
+            for k in 0..p.len() {
+                if p.role[k] == Role::WallMoving {
+                    p.x[k] += dx;
+                    p.vx[k] = self.velocity;
+                }
+            }
+        }
+        self.displacement += dx;
+        self.sim.boundary.advance(dt);
+        self.sim.refresh_list();
+        self.sim.compute_forces(true);
+        self.wall_force = top_wall_force(&self.sim);
+        integrator::second_half(&mut self.sim.particles, dt);
+        self.velocity += 0.5 * dt * self.wall_total_force() * inv_m;
+        set_wall_velocities(&mut self.sim.particles, self.velocity);
+        self.sim.step += 1;
+        self.sim.time += dt;
+        self.sim.check_finite()
+    }
+
+    /// An error if a bulk disk got behind a wall (through a hole in the layer).
+    pub fn check_contained(&self) -> Result<()> {
+        let p = &self.sim.particles;
+        let g = &self.geometry;
+        for k in 0..p.len() {
+            if p.role[k] == Role::Bulk && (p.y[k] < g.y_min || p.y[k] > g.y_max) {
+                return Err(Error::Other(format!(
+                    "bulk disk id {} at y = {:.3} escaped behind a wall (walls span y in [{:.3}, {:.3}]) at step {}: use thicker wall layers (stress.wall_thickness)",
+                    p.id[k], p.y[k], g.y_min, g.y_max, self.sim.step
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Bottom wall at rest, top wall at velocity v (x), no spin.
+fn set_wall_velocities(p: &mut Particles, v: f64) {
+    for k in 0..p.len() {
+        match p.role[k] {
+            Role::WallFixed => {
+                p.vx[k] = 0.0;
+                p.vy[k] = 0.0;
+                p.omega[k] = 0.0;
+            }
+            Role::WallMoving => {
+                p.vx[k] = v;
+                p.vy[k] = 0.0;
+                p.omega[k] = 0.0;
+            }
+            Role::Bulk => {}
+        }
+    }
+}
+
+/// x force on the top wall from the disks that are not part of it (internal pairs excluded,
+/// so they cancel exactly rather than to round-off).
+pub fn top_wall_force(sim: &Simulation) -> f64 {
+    let p = &sim.particles;
+    let mut f = 0.0;
+    for (k, o) in sim.pair_forces.iter().enumerate() {
+        if !o.touching {
+            continue;
+        }
+        let (i, j) = (sim.list.i[k] as usize, sim.list.j[k] as usize);
+        let (ti, tj) = (p.role[i] == Role::WallMoving, p.role[j] == Role::WallMoving);
+        if ti && !tj {
+            f += o.fx;
+        } else if tj && !ti {
+            f -= o.fx;
+        }
+    }
+    f
+}
+
+/// One instantaneous measurement in the bulk between the walls (see [`bulk_sample`]).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct BulkSample {
+    /// sigma = -P_yx averaged over the measuring region (the x-momentum flux across
+    /// horizontal planes).
+    pub sigma: f64,
+    /// -P_xy over the gap (differs from `sigma` by the torques the walls absorb).
+    pub sigma_xy: f64,
+    /// p = (P_xx + P_yy) / 2 over the gap.
+    pub pressure: f64,
+    /// Contacts per bulk disk (contacts with walls included).
+    pub z: f64,
+    /// Translational kinetic temperature of the bulk, relative to the slab mean flow.
+    pub temperature: f64,
+    /// Per slab of the gap: -P_yx.
+    pub sigma_profile: Vec<f64>,
+    /// Per slab: mean v_x of the bulk disks whose centres lie in it (NaN if none).
+    pub vx_profile: Vec<f64>,
+}
+
+/// Slab-averaged stress and flow profile over `bins` equal slabs of the measuring region
+/// [highest bottom-wall centre, lowest top-wall centre] (see the module header for the
+/// weighting). Only there is every horizontal plane crossed by physical contacts alone: a
+/// plane through a rough wall layer also cuts the wall's rigid-body constraint forces, which
+/// no contact carries (measured: averaging over [y_b, y_t] instead reads ~9 % low at N = 256).
+/// Read-only.
+pub fn bulk_sample(ws: &WallSystem, bins: usize) -> BulkSample {
+    let bins = bins.max(1);
+    let sim = &ws.sim;
+    let p = &sim.particles;
+    let g = &ws.geometry;
+    let y0 = g.y_inner_bottom;
+    let h = (g.y_inner_top - g.y_inner_bottom) / bins as f64;
+    let bin_of = |y: f64| -> Option<usize> {
+        let u = (y - y0) / h;
+        if u >= 0.0 && u < bins as f64 {
+            Some(u as usize)
+        } else {
+            None
+        }
+    };
+    // flow profile first: the kinetic stress uses velocities relative to it
+    let (mut sum_vx, mut count) = (vec![0.0; bins], vec![0usize; bins]);
+    for k in 0..p.len() {
+        if p.role[k] != Role::Bulk {
+            continue;
+        }
+        if let Some(b) = bin_of(p.y[k]) {
+            sum_vx[b] += p.vx[k];
+            count[b] += 1;
+        }
+    }
+    let vx_profile: Vec<f64> = sum_vx
+        .iter()
+        .zip(&count)
+        .map(|(s, &c)| if c > 0 { s / c as f64 } else { f64::NAN })
+        .collect();
+    // per slab: xx, xy, yx, yy
+    let mut t = vec![[0.0f64; 4]; bins];
+    let (mut kin_sum, mut n_bulk) = (0.0, 0usize);
+    for k in 0..p.len() {
+        if p.role[k] != Role::Bulk {
+            continue;
+        }
+        n_bulk += 1;
+        if let Some(b) = bin_of(p.y[k]) {
+            let vx = p.vx[k] - vx_profile[b];
+            let vy = p.vy[k];
+            let m = p.mass[k];
+            t[b][0] += m * vx * vx;
+            t[b][1] += m * vx * vy;
+            t[b][2] += m * vx * vy;
+            t[b][3] += m * vy * vy;
+            kin_sum += m * (vx * vx + vy * vy);
+        }
+    }
+    let mut contacts_of_bulk = 0usize;
+    crate::measure::for_each_contact(sim, |c| {
+        let (ri, rj) = (p.role[c.i], p.role[c.j]);
+        contacts_of_bulk += (ri == Role::Bulk) as usize + (rj == Role::Bulk) as usize;
+        if ri == rj && ri != Role::Bulk {
+            return; // internal to a rigid wall
+        }
+        let v = [c.dx * c.fx, c.dx * c.fy, c.dy * c.fx, c.dy * c.fy];
+        let yi = p.y[c.i];
+        let yj = yi - c.dy;
+        let (lo, hi) = (yi.min(yj), yi.max(yj));
+        if hi - lo < 1e-12 {
+            if let Some(b) = bin_of(yi) {
+                for a in 0..4 {
+                    t[b][a] += v[a];
+                }
+            }
+            return;
+        }
+        let first = (((lo - y0) / h).floor().max(0.0)) as usize;
+        let last = (((hi - y0) / h).floor().min(bins as f64 - 1.0)).max(-1.0);
+        if last < 0.0 {
+            return;
+        }
+        for b in first..=(last as usize) {
+            let (s0, s1) = (y0 + b as f64 * h, y0 + (b + 1) as f64 * h);
+            let len = hi.min(s1) - lo.max(s0);
+            if len > 0.0 {
+                let w = len / (hi - lo);
+                for a in 0..4 {
+                    t[b][a] += w * v[a];
+                }
+            }
+        }
+    });
+    let area = g.lx * h;
+    let sigma_profile: Vec<f64> = t.iter().map(|s| -s[2] / area).collect();
+    let mean = |f: &dyn Fn(&[f64; 4]) -> f64| t.iter().map(f).sum::<f64>() / (bins as f64 * area);
+    BulkSample {
+        sigma: -mean(&|s| s[2]),
+        sigma_xy: -mean(&|s| s[1]),
+        pressure: 0.5 * (mean(&|s| s[0]) + mean(&|s| s[3])),
+        z: contacts_of_bulk as f64 / n_bulk.max(1) as f64,
+        temperature: kin_sum / (2.0 * n_bulk.max(1) as f64),
+        sigma_profile,
+        vx_profile,
+    }
+}

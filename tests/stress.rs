@@ -1,0 +1,320 @@
+//! Gates of the stress-controlled protocol (SPEC sections 4 and 7, issue 7): the bulk stress
+//! profile of a steady flowing state equals the imposed stress, a jammed packing under zero
+//! stress stays at rest, a wall dragging one disk follows the hand calculation, bad input is
+//! rejected with a message naming the field, a small run's summary is pinned by a snapshot,
+//! and a sweep resumes without recomputing finished points.
+
+use fricjam::contact::ContactLaw;
+use fricjam::protocol::shear::DEFAULT_DT;
+use fricjam::protocol::stress::{self, PointSelection, PointSpec, StressProtocol};
+use fricjam::state::{Particles, Role};
+use fricjam::stats;
+use fricjam::walls::{self, WallSystem};
+
+fn law() -> ContactLaw {
+    ContactLaw::default()
+}
+
+/// A protocol for small, fast test runs.
+fn small_protocol(sigma: Vec<f64>, t_run: f64) -> StressProtocol {
+    StressProtocol {
+        sigma,
+        start_rate: 1e-3,
+        start_strain: 0.05,
+        t_run,
+        jam_window: t_run / 6.0,
+        sample_interval: 1.0,
+        profile_interval: 50.0,
+        profile_bins: 4,
+        ..StressProtocol::default()
+    }
+}
+
+#[test]
+fn steady_flow_bulk_stress_profile_equals_imposed_sigma() {
+    // phi = 0.70 is far below jamming: it flows at any stress, and reaches a steady state fast
+    let (n, phi, sigma) = (256, 0.70, 2e-3);
+    let p = StressProtocol {
+        start_rate: 1e-2,
+        start_strain: 0.5,
+        ..small_protocol(vec![sigma], 1e4)
+    };
+    let start = stress::start_state(n, phi, 11, &law(), DEFAULT_DT, &p).unwrap();
+    let mut ws = WallSystem::from_sheared(start, p.wall_thickness, sigma).unwrap();
+    let bins = 4;
+    let steps_between = 20; // one sample per time unit
+    for _ in 0..1000 * steps_between {
+        ws.step().unwrap(); // 1000 time units of transient
+    }
+    let (v0, t0) = (ws.velocity, ws.sim.time);
+    let (mut gap_sigma, mut wall_sigma) = (Vec::new(), Vec::new());
+    let mut per_bin = vec![Vec::new(); bins];
+    for _ in 0..4000 {
+        for _ in 0..steps_between {
+            ws.step().unwrap();
+        }
+        let b = walls::bulk_sample(&ws, bins);
+        gap_sigma.push(b.sigma);
+        wall_sigma.push(-ws.wall_force / ws.geometry.lx);
+        for k in 0..bins {
+            per_bin[k].push(b.sigma_profile[k]);
+        }
+    }
+    ws.check_contained().unwrap();
+    assert!(ws.shear_rate() > 1e-4, "phi = 0.70 must flow, gamma_dot = {}", ws.shear_rate());
+    // the wall's own balance is Newton's law: sigma L T + int F dt = M dV (exact up to the
+    // sampling of F, so it only checks the bookkeeping)
+    let drift = ws.geometry.top_mass * (ws.velocity - v0) / (ws.geometry.lx * (ws.sim.time - t0));
+    let w = stats::mean_error(&wall_sigma, 20);
+    // 4 standard errors: a false alarm once in ~1e4 runs of a correct engine
+    assert!((w.mean + drift - sigma).abs() < 4.0 * w.sem, "wall: {} + {} vs {} (sem {})", w.mean, drift, sigma, w.sem);
+    // the gate: the bulk profile carries the imposed stress (momentum balance of the material
+    // above each plane). Tolerance: 4 block standard errors (false alarm ~1e-4 per bin) plus
+    // the momentum change of the material above a plane over the window, bounded by the wall's
+    // (the bulk's mean velocity changes less than the wall's) and 2 %.
+    let g = stats::mean_error(&gap_sigma, 20);
+    let tol = |sem: f64| 4.0 * sem + drift.abs() + 0.02 * sigma;
+    assert!((g.mean - sigma).abs() < tol(g.sem), "gap: {} +- {} vs {}", g.mean, g.sem, sigma);
+    for (k, v) in per_bin.iter().enumerate() {
+        let b = stats::mean_error(v, 20);
+        assert!((b.mean - sigma).abs() < tol(b.sem), "slab {k}: {} +- {} vs {}", b.mean, b.sem, sigma);
+    }
+}
+
+#[test]
+fn jammed_packing_under_zero_stress_stays_at_rest() {
+    // phi = 0.84 is above frictionless random close packing: a relaxed packing is jammed. The
+    // steepest-descent relaxation stops with residual forces, so it first settles with the
+    // full dynamics (friction on) in the periodic box for 1000 time units; the walls are cut
+    // from that static packing (cutting changes no bulk contact: the layers are thicker than a
+    // contact).
+    let p = StressProtocol {
+        start_rate: 0.0,
+        start_strain: 0.0,
+        stop_when_jammed: false,
+        ..small_protocol(vec![0.0], 3000.0)
+    };
+    let mut start = stress::start_state(256, 0.84, 3, &law(), DEFAULT_DT, &p).unwrap();
+    start.run(20_000).unwrap();
+    let spec = PointSpec {
+        index: 0,
+        phi: 0.84,
+        sigma: 0.0,
+        sample: 0,
+        seed: 3,
+    };
+    let r = stress::run_point(start, &spec, &p).unwrap();
+    let s = &r.series;
+    let max_after = |t0: f64| {
+        s.t.iter().zip(&s.gamma_dot).filter(|(t, _)| **t >= t0).fold(0.0f64, |m, (_, g)| m.max(g.abs()))
+    };
+    let max_strain = s.strain.iter().fold(0.0f64, |m, g| m.max(g.abs()));
+    // Cutting the walls frees the packing's small residual shear stress: the top wall takes
+    // a kick (measured max |gamma_dot| 2.7e-6, strain ~1e-5) and rings down into its static
+    // balance. "At rest" means: it goes nowhere (strain < 1e-4, i.e. a displacement of
+    // ~1e-3 d over the gap), the ringing decays (30x by t = 1500, measured), and the criterion
+    // calls it jammed well before t_run.
+    assert!(max_strain < 1e-4, "max |strain| = {max_strain:e}");
+    assert!(max_after(1500.0) < 1e-7 && max_after(1500.0) < 0.1 * max_after(0.0), "late max |gamma_dot| = {:e}", max_after(1500.0));
+    assert!(r.jammed && r.tau_jam < 1000.0, "tau_jam = {} (jammed {})", r.tau_jam, r.jammed);
+    eprintln!("max |gamma_dot| {:e}, after 1500: {:e}; max strain {max_strain:e}; tau_jam {}", max_after(0.0), max_after(1500.0), r.tau_jam);
+}
+
+/// Bottom wall: one disk far away; top wall: one disk at (5, 10); `bulk`: an optional bulk disk.
+fn two_disk_walls(bulk: Option<(f64, f64)>, sigma: f64, dt: f64) -> WallSystem {
+    let (mut x, mut y, mut d) = (vec![1.0, 5.0], vec![0.5, 10.0], vec![1.0, 1.0]);
+    if let Some((bx, by)) = bulk {
+        x.push(bx);
+        y.push(by);
+        d.push(1.0);
+    }
+    let mut p = Particles::from_positions(x, y, &d);
+    p.role[0] = Role::WallFixed;
+    p.role[1] = Role::WallMoving;
+    WallSystem::new(p, 20.0, 12.0, law(), dt, 0.3, sigma, 0.0).unwrap()
+}
+
+#[test]
+fn free_top_wall_accelerates_as_sigma_l_over_m() {
+    // no contact: V = sigma L t / M is exact for velocity Verlet (constant force)
+    let mut ws = two_disk_walls(None, 1e-3, DEFAULT_DT);
+    for _ in 0..200 {
+        ws.step().unwrap();
+    }
+    let t = ws.sim.time;
+    let expected = 1e-3 * 20.0 * t / 1.0;
+    // 200 additions of dt/2 F/M: round-off only
+    assert!((ws.velocity - expected).abs() < 1e-14, "{} vs {}", ws.velocity, expected);
+    assert!((ws.displacement - 0.5 * 0.02 * t * t).abs() < 1e-12);
+    assert!((ws.shear_rate() - expected / 9.5).abs() < 1e-15);
+}
+
+#[test]
+fn top_wall_dragging_one_disk_matches_hand_calculation() {
+    // The top wall (one disk, M = 1) touches a bulk disk (m = 1) on its right at zero overlap,
+    // both at rest; the force F = sigma L = 0.02 pushes the wall into it along x. Only the
+    // normal spring-dashpot acts (no tangential slip: both move along the line of centres).
+    // With delta the overlap and mu = M m / (M + m) = 1/2:
+    //   delta'' + (gamma/mu) delta' + (k/mu) delta = F/M, i.e. delta'' + 2 delta' + 2 delta = 0.02,
+    //   delta = 0.01 (1 - e^-t (cos t + sin t)),
+    // and momentum M V + m v = F t with V - v = delta' gives V(t) = (F t + m delta')/(M + m)
+    //   = 0.01 (t + e^-t sin t).
+    let exact_v = |t: f64| 0.01 * (t + (-t).exp() * t.sin());
+    let exact_delta = |t: f64| 0.01 * (1.0 - (-t).exp() * (t.cos() + t.sin()));
+    let mut errors = Vec::new();
+    for dt in [0.05, 0.025] {
+        let mut ws = two_disk_walls(Some((6.0, 10.0)), 1e-3, dt);
+        let steps = (10.0 / dt).round() as usize;
+        let mut max_err: f64 = 0.0;
+        for _ in 0..steps {
+            ws.step().unwrap();
+            max_err = max_err.max((ws.velocity - exact_v(ws.sim.time)).abs());
+        }
+        let p = &ws.sim.particles;
+        let k = p.role.iter().position(|r| *r == Role::Bulk).unwrap();
+        let w = p.role.iter().position(|r| *r == Role::WallMoving).unwrap();
+        let delta = 1.0 - (p.x[k] - p.x[w]);
+        let t = ws.sim.time;
+        // the overlap (scale 0.01) to 5e-4 relative at dt = 0.05 (measured 2.5e-5 relative)
+        assert!((delta - exact_delta(t)).abs() < 5e-6, "dt {dt}: delta {delta} vs {}", exact_delta(t));
+        // first order in dt: the damping force is evaluated at the half-step velocity (LAMMPS
+        // nve/sphere order, SPEC 7), for the disk and the wall alike; measured 1.5e-3 dt
+        assert!(max_err < 2e-3 * dt, "dt {dt}: max |V - V_exact| = {max_err:e}");
+        assert!(p.vy[k].abs() < 1e-15 && p.vy[w] == 0.0);
+        errors.push(max_err);
+    }
+    // first order: halving dt halves the error (measured ratio 1.96)
+    assert!((errors[0] / errors[1] - 2.0).abs() < 0.3, "errors {errors:?}");
+}
+
+fn expect_err(r: fricjam::Result<()>, parts: &[&str]) {
+    let msg = r.expect_err("must be rejected").to_string();
+    for p in parts {
+        assert!(msg.contains(p), "message {msg:?} lacks {p:?}");
+    }
+}
+
+#[test]
+fn bad_input_names_the_field_and_the_range() {
+    let ok = StressProtocol::default();
+    assert!(ok.validate_for(1024, &[0.7975]).is_ok());
+    // a gap too small for the wall layers
+    let thick = StressProtocol {
+        wall_thickness: 3.0,
+        ..StressProtocol::default()
+    };
+    expect_err(thick.validate_for(64, &[0.7975]), &["stress.wall_thickness", "bulk layer", ">= 4 d_max"]);
+    // negative stress
+    let neg = StressProtocol {
+        sigma: vec![1e-3, -1e-4],
+        ..StressProtocol::default()
+    };
+    expect_err(neg.validate(), &["stress.sigma", "-0.0001", ">= 0"]);
+    // phi that cannot fit
+    expect_err(ok.validate_for(1024, &[0.95]), &["phi", "0.95", "hexagonal close packing"]);
+    // a threshold that would call slow inertial flow jammed
+    let slow = StressProtocol {
+        sigma: vec![1e-9],
+        ..StressProtocol::default()
+    };
+    expect_err(slow.validate(), &["stress.jam_threshold", "slow inertial flow would be called jammed"]);
+    assert!(StressProtocol {
+        sigma: vec![1e-7],
+        ..StressProtocol::default()
+    }
+    .warnings()
+    .iter()
+    .any(|w| w.contains("within 10x")));
+    // walls thinner than a diameter
+    let thin = StressProtocol {
+        wall_thickness: 0.5,
+        ..StressProtocol::default()
+    };
+    expect_err(thin.validate(), &["stress.wall_thickness", "must be >= 1"]);
+    // a window as long as the run
+    let window = StressProtocol {
+        jam_window: 4e4,
+        ..StressProtocol::default()
+    };
+    expect_err(window.validate(), &["stress.jam_window", "must be < t_run"]);
+    // unknown keys in the [stress] section
+    let text = "[system]\nn = 256\nphi = [0.8]\n[stress]\nsigma = [1e-3]\ntrun = 5\n";
+    let e = fricjam::cli::stress_cmd::StressConfig::parse(text, "test.toml").unwrap_err().to_string();
+    assert!(e.contains("unknown field `trun`"), "{e}");
+    // a bad shard
+    expect_err(PointSelection::Shard { k: 3, m: 3 }.validate(10), &["points", "3/3"]);
+}
+
+#[test]
+fn shards_partition_the_points() {
+    let total = 17;
+    let mut seen = vec![0; total];
+    for k in 0..5 {
+        for i in 0..total {
+            if (PointSelection::Shard { k, m: 5 }).contains(i, total) {
+                seen[i] += 1;
+            }
+        }
+    }
+    assert!(seen.iter().all(|&c| c == 1), "{seen:?}");
+}
+
+fn summary_text(r: &stress::SweepReport) -> String {
+    // 4 significant digits: the run is deterministic (bitwise, any thread count), so this only
+    // keeps the snapshot readable
+    let mut s = String::from("point phi sigma sample jammed tau_jam gamma_dot_flow sigma_bulk_flow pressure_flow z_flow\n");
+    for p in &r.records {
+        s += &format!(
+            "{} {} {:.3e} {} {} {:.4e} {:.4e} {:.4e} {:.4e} {:.4e}\n",
+            p.index, p.phi, p.sigma, p.sample, p.jammed, p.tau_jam, p.gamma_dot_flow, p.sigma_bulk_flow, p.pressure_flow, p.z_flow
+        );
+    }
+    for c in &r.grid {
+        s += &format!("grid {} {:.3e} samples {} jammed {} tau_mean {:.4e}\n", c.phi, c.sigma, c.samples_done, c.jammed, c.tau_jam_mean);
+    }
+    s
+}
+
+fn sweep(dir: &std::path::Path, sel: PointSelection) -> stress::SweepReport {
+    let p = small_protocol(vec![1e-4, 3e-3], 300.0);
+    stress::run_sweep(128, &[0.7975], &law(), DEFAULT_DT, 5, &p, dir, "test = true", sel).unwrap()
+}
+
+#[test]
+fn small_run_summary_snapshot() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = sweep(dir.path(), PointSelection::All);
+    assert_eq!(r.computed, vec![0, 1]);
+    insta::assert_snapshot!("stress_small_run_summary", summary_text(&r));
+    // every output carries the provenance
+    let f = hdf5::File::open(dir.path().join("points").join("phi_0.7975_sigma_1.000e-4_s0.h5")).unwrap();
+    for a in ["seed", "config", "git_revision", "point_key"] {
+        assert!(f.attr(a).is_ok(), "attribute {a} missing");
+    }
+    assert!(dir.path().join("summary.csv").exists() && dir.path().join("summary.h5").exists());
+}
+
+#[test]
+fn killed_sweep_resumes_without_recomputing() {
+    let dir = tempfile::tempdir().unwrap();
+    // a partial sweep: only point 1 (as if the sweep had been killed after it)
+    let first = sweep(dir.path(), PointSelection::One(1));
+    assert_eq!((first.computed.clone(), first.records.len()), (vec![1], 1));
+    let f1 = dir.path().join("points").join("phi_0.7975_sigma_3.000e-3_s0.h5");
+    let mtime = std::fs::metadata(&f1).unwrap().modified().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    let second = sweep(dir.path(), PointSelection::All);
+    assert_eq!((second.computed.clone(), second.skipped.clone()), (vec![0], vec![1]));
+    assert_eq!(std::fs::metadata(&f1).unwrap().modified().unwrap(), mtime, "finished point rewritten");
+    // the resumed sweep gives exactly what an uninterrupted one gives
+    let fresh_dir = tempfile::tempdir().unwrap();
+    let fresh = sweep(fresh_dir.path(), PointSelection::All);
+    assert_eq!(second.records, fresh.records);
+    // a finished point from a different configuration is never silently reused
+    let other = StressProtocol {
+        jam_threshold: 2e-6,
+        ..small_protocol(vec![1e-4, 3e-3], 300.0)
+    };
+    let e = stress::run_sweep(128, &[0.7975], &law(), DEFAULT_DT, 5, &other, dir.path(), "", PointSelection::All).unwrap_err();
+    assert!(e.to_string().contains("different configuration"), "{e}");
+}
