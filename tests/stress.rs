@@ -241,6 +241,11 @@ fn bad_input_names_the_field_and_the_range() {
     let text = "[system]\nn = 256\nphi = [0.8]\n[stress]\nsigma = [1e-3]\ntrun = 5\n";
     let e = fricjam::cli::stress_cmd::StressConfig::parse(text, "test.toml").unwrap_err().to_string();
     assert!(e.contains("unknown field `trun`"), "{e}");
+    let avg = StressProtocol {
+        jam_average: -1.0,
+        ..StressProtocol::default()
+    };
+    expect_err(avg.validate(), &["stress.jam_average", "must be in [0, t_run"]);
     // a bad shard
     expect_err(PointSelection::Shard { k: 3, m: 3 }.validate(10), &["points", "3/3"]);
 }

@@ -10,7 +10,9 @@
 //! `profile_interval` windows.
 //!
 //! tau_jam: the point is jammed once |gamma_dot| < `jam_threshold` has held for `jam_window`
-//! time units; tau_jam is the start of that window. A point that never jams gets
+//! time units; tau_jam is the start of that window (SPEC 7). With `jam_average` > 0 the
+//! signal is the mean rate over the last `jam_average` instead (robust to the wall ringing on
+//! a jammed packing, see that field). A point that never jams gets
 //! tau_jam = t_run (the cut-off of the paper's Fig. 4) and `jammed = false`.
 //!
 //! Flow curve (Fig. 6): the time average of gamma_dot over the flowing part of each series,
@@ -66,6 +68,14 @@ pub struct StressProtocol {
     /// Default 1e3 time units: longer than the elastic ringing of the wall on the packing
     /// (periods ~ 2 pi sqrt(M / k L) ~ 10) and than the dips of slow inertial flow, short next to t_run.
     pub jam_window: f64,
+    /// Averaging time tau_a of the jamming signal. 0 (default, SPEC 7): the instantaneous
+    /// gamma_dot. tau_a > 0: the mean rate over the last tau_a, (gamma(t) - gamma(t - tau_a)) / tau_a,
+    /// and tau_jam is then the start of the quiet window minus tau_a. Why: a packing that jams
+    /// leaves the top wall ringing on it (measured at phi = 0.7975, N = 1024: period ~200,
+    /// amplitude 1e-4 in gamma_dot decaying only ~e-fold per 1700 time units), so the
+    /// instantaneous criterion times the ringing's decay, not the end of the flow; a mean over a
+    /// few periods does not see a bounded oscillation.
+    pub jam_average: f64,
     /// Stop a point once it is jammed (the rest of the series would be a packing at rest).
     /// Default true: it saves nearly all the time in the jammed region.
     pub stop_when_jammed: bool,
@@ -98,6 +108,7 @@ impl Default for StressProtocol {
             t_run: 4e4,
             jam_threshold: 1e-6,
             jam_window: 1e3,
+            jam_average: 0.0,
             stop_when_jammed: true,
             sample_interval: 1.0,
             profile_interval: 100.0,
@@ -155,6 +166,9 @@ impl StressProtocol {
                 self.jam_window,
                 format!("must be < t_run = {} (otherwise nothing can be called jammed)", self.t_run),
             ));
+        }
+        if !(self.jam_average >= 0.0 && self.jam_average < self.t_run) {
+            return Err(Error::invalid("stress.jam_average", self.jam_average, format!("must be in [0, t_run = {})", self.t_run)));
         }
         positive("stress.sample_interval", self.sample_interval)?;
         if self.sample_interval > self.jam_window {
@@ -385,16 +399,44 @@ pub fn start_state(n: usize, phi: f64, seed: u64, law: &ContactLaw, dt: f64, pro
 struct JamDetector {
     threshold: f64,
     window: f64,
+    /// Averaging time of the signal (0: instantaneous).
+    average: f64,
+    /// (t, strain) over the last `average`.
+    history: std::collections::VecDeque<(f64, f64)>,
     quiet_since: Option<f64>,
 }
 
 impl JamDetector {
-    /// Feed |gamma_dot| at time t; returns tau_jam once the window is complete.
-    fn update(&mut self, t: f64, gamma_dot: f64) -> Option<f64> {
-        if gamma_dot.abs() < self.threshold {
+    fn new(p: &StressProtocol) -> Self {
+        JamDetector {
+            threshold: p.jam_threshold,
+            window: p.jam_window,
+            average: p.jam_average,
+            history: std::collections::VecDeque::new(),
+            quiet_since: None,
+        }
+    }
+
+    /// Feed gamma_dot and the strain at time t; returns tau_jam once the window is complete.
+    fn update(&mut self, t: f64, gamma_dot: f64, strain: f64) -> Option<f64> {
+        let signal = if self.average > 0.0 {
+            self.history.push_back((t, strain));
+            while self.history.len() > 1 && t - self.history[1].0 >= self.average - 1e-9 {
+                self.history.pop_front();
+            }
+            let (t0, s0) = self.history[0];
+            if t > t0 {
+                (strain - s0) / (t - t0)
+            } else {
+                gamma_dot
+            }
+        } else {
+            gamma_dot
+        };
+        if signal.abs() < self.threshold {
             let q = *self.quiet_since.get_or_insert(t);
             if t - q >= self.window - 1e-9 {
-                return Some(q);
+                return Some((q - self.average).max(0.0));
             }
         } else {
             self.quiet_since = None;
@@ -413,11 +455,7 @@ pub fn run_point(start: Simulation, spec: &PointSpec, protocol: &StressProtocol)
     let every = steps_of(protocol.sample_interval);
     let profile_every = steps_of(protocol.profile_interval).max(every);
     let bins = protocol.profile_bins;
-    let mut det = JamDetector {
-        threshold: protocol.jam_threshold,
-        window: protocol.jam_window,
-        quiet_since: None,
-    };
+    let mut det = JamDetector::new(protocol);
     let mut s = Series {
         profile_y: {
             let g = &ws.geometry;
@@ -444,12 +482,12 @@ pub fn run_point(start: Simulation, spec: &PointSpec, protocol: &StressProtocol)
         b
     };
     record(&ws, &mut s, 0.0);
-    det.update(0.0, ws.shear_rate());
+    det.update(0.0, ws.shear_rate(), 0.0);
     for k in 1..=total {
         ws.step()?;
         let t = k as f64 * dt;
         if tau.is_none() {
-            tau = det.update(t, ws.shear_rate());
+            tau = det.update(t, ws.shear_rate(), ws.displacement / ws.geometry.gap);
         }
         if k % every == 0 {
             let b = record(&ws, &mut s, t);
