@@ -120,9 +120,12 @@ pub fn time_series(stem: &Path, title: &str, series: &[TimeSeries], threshold: f
 }
 
 /// Colour of u in [0, 1]: dark blue (jammed) - red (transient) - bright yellow (flow), as
-/// the paper's Fig. 4.
+/// the paper's Fig. 4; grey where there is no value (a point not run yet).
 pub fn colour(u: f64) -> RGBColor {
-    let u = if u.is_finite() { u.clamp(0.0, 1.0) } else { 0.0 };
+    if !u.is_finite() {
+        return RGBColor(200, 200, 200);
+    }
+    let u = u.clamp(0.0, 1.0);
     let stops = [(0.0, (20.0, 20.0, 110.0)), (0.5, (200.0, 30.0, 40.0)), (1.0, (255.0, 235.0, 60.0))];
     let k = if u <= 0.5 { 0 } else { 1 };
     let (u0, a) = stops[k];
