@@ -3,15 +3,20 @@
 //!
 //! See ARCHITECTURE.md for where each physical concern lives.
 
+pub mod analysis;
 pub mod boundary;
 pub mod cli;
+pub mod checkpoint;
 pub mod collide;
+pub mod config;
 pub mod contact;
 pub mod error;
 pub mod forces;
 pub mod integrator;
 pub mod measure;
+pub mod model;
 pub mod neighbours;
+pub mod plot;
 pub mod plot_stress;
 pub mod prepare;
 pub mod io;
@@ -20,6 +25,7 @@ pub mod scene;
 pub mod simulation;
 pub mod state;
 pub mod stats;
+pub mod validate;
 pub mod walls;
 
 pub use error::{Error, Result};

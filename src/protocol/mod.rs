@@ -3,4 +3,5 @@
 //! stress-controlled runs between rough walls and their sweeps behind `fricjam stress`.
 
 pub mod shear;
+pub mod strain;
 pub mod stress;

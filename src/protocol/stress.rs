@@ -606,9 +606,9 @@ const POINT_ATTRS: [&str; 8] = [
 ];
 
 fn write_point(path: &Path, r: &PointResult, key: &str, master_seed: u64, config_toml: &str) -> Result<()> {
-    let f = io::create_h5(path)?;
-    io::write_provenance(&f, master_seed, config_toml)?;
-    io::write_attr_str(&f, "point_key", key)?;
+    io::write_h5_atomically(path, |f| {
+    io::write_provenance(f, master_seed, config_toml)?;
+    io::write_attr_str(f, "point_key", key)?;
     let g = f.create_group(&r.spec.group_name()).map_err(io::h5err("group"))?;
     io::write_attr_f64(&g, "phi", r.spec.phi)?;
     io::write_attr_f64(&g, "sigma", r.spec.sigma)?;
@@ -663,7 +663,8 @@ fn write_point(path: &Path, r: &PointResult, key: &str, master_seed: u64, config
     let (rows, cols) = (s.profile_t.len(), s.profile_y.len());
     io::write_f64_2d(&g, "vx_profile", rows, cols, &s.vx_profile)?;
     io::write_f64_2d(&g, "sigma_profile", rows, cols, &s.sigma_profile)?;
-    io::finish_h5(f, path)
+    Ok(())
+    })
 }
 
 /// The summary numbers of a finished point, read back from its file.
