@@ -17,6 +17,7 @@ pub mod measure;
 pub mod model;
 pub mod neighbours;
 pub mod plot;
+pub mod plot_stress;
 pub mod prepare;
 pub mod io;
 pub mod protocol;
@@ -25,5 +26,6 @@ pub mod simulation;
 pub mod state;
 pub mod stats;
 pub mod validate;
+pub mod walls;
 
 pub use error::{Error, Result};

@@ -10,6 +10,7 @@ pub mod plot_cmd;
 pub mod run_cmd;
 pub mod scene_cmd;
 pub mod shear_cmd;
+pub mod stress_cmd;
 pub mod validate_cmd;
 
 #[derive(Parser, Debug)]
@@ -25,6 +26,8 @@ pub enum Command {
     Collide(collide_cmd::CollideArgs),
     /// One strain-controlled measurement at a single rate.
     Shear(shear_cmd::ShearArgs),
+    /// Stress-controlled shear between rough walls: a resumable (phi, sigma, sample) sweep.
+    Stress(stress_cmd::StressArgs),
     /// Run a protocol from a TOML configuration or an embedded preset.
     Run(run_cmd::RunArgs),
     /// List or print the embedded presets.
@@ -48,6 +51,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Collide(a) => collide_cmd::run(a),
         Command::Shear(a) => shear_cmd::run(a),
+        Command::Stress(a) => stress_cmd::run(a),
         Command::Run(a) => run_cmd::run(a),
         Command::Preset(c) => run_cmd::preset(c),
         Command::Plot(a) => plot_cmd::run(a),
