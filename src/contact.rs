@@ -90,8 +90,170 @@ pub struct PairOutput {
 /// Frictional contact (gran/hooke/history). `spring` is the tangential history xi of the pair
 /// oriented as i-j; it is advanced only when `advance_history` (false in the initial force
 /// evaluation, like LAMMPS's setup) and reset to zero when the disks do not touch.
+///
+/// Bit for bit the arithmetic of [`frictional_reference`] (LAMMPS's operation order), in a
+/// form without data-dependent branches after the touching test: |xi| (LAMMPS `shrmag`) is
+/// only ever compared with zero, and sqrt(s) == 0 exactly when s == 0 (s >= 0 or NaN), so no
+/// square root is taken for it; the Coulomb rescale is computed always and selected, so the
+/// unpredictable sliding/sticking branch becomes conditional moves. Selecting the same IEEE
+/// results changes no bit (tests/optimised.rs compares the two over sheared runs).
 #[inline(always)]
 pub fn frictional(
+    law: &ContactLaw,
+    p: &PairInput,
+    spring: &mut [f64; 2],
+    dt: f64,
+    advance_history: bool,
+) -> PairOutput {
+    let rsq = p.dx * p.dx + p.dy * p.dy;
+    let radsum = p.radius_i + p.radius_j;
+    if rsq >= radsum * radsum {
+        *spring = [0.0, 0.0];
+        return PairOutput::default();
+    }
+    let r = rsq.sqrt();
+    let rinv = 1.0 / r;
+    let rsqinv = 1.0 / rsq;
+    let vnnr = p.dvx * p.dx + p.dvy * p.dy;
+    let vt1 = p.dvx - p.dx * vnnr * rsqinv;
+    let vt2 = p.dvy - p.dy * vnnr * rsqinv;
+    let wr3 = (p.radius_i * p.omega_i + p.radius_j * p.omega_j) * rinv;
+    let damp = law.gamma_n * vnnr * rsqinv;
+    let ccel = law.kn * (radsum - r) * rinv - damp;
+    let vtr1 = vt1 + p.dy * wr3;
+    let vtr2 = vt2 - p.dx * wr3;
+    let (mut s0, mut s1) = (spring[0], spring[1]);
+    if advance_history {
+        s0 += vtr1 * dt;
+        s1 += vtr2 * dt;
+    }
+    let shr2 = s0 * s0 + s1 * s1;
+    let rsht = (s0 * p.dx + s1 * p.dy) * rsqinv;
+    if advance_history {
+        s0 -= rsht * p.dx;
+        s1 -= rsht * p.dy;
+    }
+    let fs1 = -(law.kt * s0 + law.gamma_t * vtr1);
+    let fs2 = -(law.kt * s1 + law.gamma_t * vtr2);
+    let fs = (fs1 * fs1 + fs2 * fs2).sqrt();
+    let fnorm = law.mu * (ccel * r).abs();
+    let sliding = fs > fnorm;
+    let has_spring = shr2 != 0.0;
+    let scale = fnorm / fs;
+    let g1 = law.gamma_t * vtr1 / law.kt;
+    let g2 = law.gamma_t * vtr2 / law.kt;
+    let rescale = sliding & has_spring;
+    spring[0] = if rescale { scale * (s0 + g1) - g1 } else { s0 };
+    spring[1] = if rescale { scale * (s1 + g2) - g2 } else { s1 };
+    let fs1 = if rescale { fs1 * scale } else if sliding { 0.0 } else { fs1 };
+    let fs2 = if rescale { fs2 * scale } else if sliding { 0.0 } else { fs2 };
+    let tor3 = rinv * (p.dx * fs2 - p.dy * fs1);
+    PairOutput {
+        fx: p.dx * ccel + fs1,
+        fy: p.dy * ccel + fs2,
+        torque_i: -p.radius_i * tor3,
+        torque_j: -p.radius_j * tor3,
+        touching: true,
+        sliding,
+    }
+}
+
+/// Pair inputs packed as a structure of arrays (all slices the same length).
+pub struct Packed<'a> {
+    pub dx: &'a [f64],
+    pub dy: &'a [f64],
+    pub dvx: &'a [f64],
+    pub dvy: &'a [f64],
+    pub omega_i: &'a [f64],
+    pub omega_j: &'a [f64],
+    pub radius_i: &'a [f64],
+    pub radius_j: &'a [f64],
+}
+
+/// Results of [`frictional_packed`], one per packed pair.
+pub struct PackedOut<'a> {
+    pub fx: &'a mut [f64],
+    pub fy: &'a mut [f64],
+    pub torque_i: &'a mut [f64],
+    pub torque_j: &'a mut [f64],
+    pub sliding: &'a mut [bool],
+}
+
+/// [`frictional`] over packed pairs that all touch (the caller has done the touching test):
+/// the same per-pair arithmetic, in straight-line code over arrays that the compiler turns
+/// into 2-wide SIMD (sqrtpd, divpd). `s0`, `s1` are the springs, updated in place.
+#[inline(never)]
+pub fn frictional_packed<const ADVANCE: bool>(
+    law: &ContactLaw,
+    p: &Packed,
+    s0: &mut [f64],
+    s1: &mut [f64],
+    dt: f64,
+    out: PackedOut,
+) {
+    let n = p.dx.len();
+    let (dx, dy, dvx, dvy) = (&p.dx[..n], &p.dy[..n], &p.dvx[..n], &p.dvy[..n]);
+    let (wi, wj, ri, rj) = (&p.omega_i[..n], &p.omega_j[..n], &p.radius_i[..n], &p.radius_j[..n]);
+    let (s0, s1) = (&mut s0[..n], &mut s1[..n]);
+    let (ofx, ofy, oti, otj, osl) = (&mut out.fx[..n], &mut out.fy[..n], &mut out.torque_i[..n], &mut out.torque_j[..n], &mut out.sliding[..n]);
+    let ContactLaw { kn, kt, gamma_n, gamma_t, mu } = *law;
+    for q in 0..n {
+        let (dx, dy) = (dx[q], dy[q]);
+        let rsq = dx * dx + dy * dy;
+        let radsum = ri[q] + rj[q];
+        let r = rsq.sqrt();
+        let rinv = 1.0 / r;
+        let rsqinv = 1.0 / rsq;
+        let vnnr = dvx[q] * dx + dvy[q] * dy;
+        let vt1 = dvx[q] - dx * vnnr * rsqinv;
+        let vt2 = dvy[q] - dy * vnnr * rsqinv;
+        let wr3 = (ri[q] * wi[q] + rj[q] * wj[q]) * rinv;
+        let damp = gamma_n * vnnr * rsqinv;
+        let ccel = kn * (radsum - r) * rinv - damp;
+        let vtr1 = vt1 + dy * wr3;
+        let vtr2 = vt2 - dx * wr3;
+        let (mut a0, mut a1) = (s0[q], s1[q]);
+        if ADVANCE {
+            a0 += vtr1 * dt;
+            a1 += vtr2 * dt;
+        }
+        let shr2 = a0 * a0 + a1 * a1;
+        let rsht = (a0 * dx + a1 * dy) * rsqinv;
+        if ADVANCE {
+            a0 -= rsht * dx;
+            a1 -= rsht * dy;
+        }
+        let fs1 = -(kt * a0 + gamma_t * vtr1);
+        let fs2 = -(kt * a1 + gamma_t * vtr2);
+        let fs = (fs1 * fs1 + fs2 * fs2).sqrt();
+        let fnorm = mu * (ccel * r).abs();
+        let sliding = fs > fnorm;
+        let has_spring = shr2 != 0.0;
+        let scale = fnorm / fs;
+        let g1 = gamma_t * vtr1 / kt;
+        let g2 = gamma_t * vtr2 / kt;
+        let rescale = sliding & has_spring;
+        s0[q] = if rescale { scale * (a0 + g1) - g1 } else { a0 };
+        s1[q] = if rescale { scale * (a1 + g2) - g2 } else { a1 };
+        let fs1 = if rescale { fs1 * scale } else if sliding { 0.0 } else { fs1 };
+        let fs2 = if rescale { fs2 * scale } else if sliding { 0.0 } else { fs2 };
+        let tor3 = rinv * (dx * fs2 - dy * fs1);
+        ofx[q] = dx * ccel + fs1;
+        ofy[q] = dy * ccel + fs2;
+        oti[q] = -ri[q] * tor3;
+        otj[q] = -rj[q] * tor3;
+        osl[q] = sliding;
+    }
+}
+
+/// The straightforward form of [`frictional`], kept as the reference the optimised kernel is
+/// tested against bit for bit (tests/optimised.rs): LAMMPS's operation order, with branches.
+///
+/// Frictional contact (gran/hooke/history). `spring` is the tangential history xi of the pair
+/// oriented as i-j; it is advanced only when `advance_history` (false in the initial force
+/// evaluation, like LAMMPS's setup) and reset to zero when the disks do not touch.
+#[inline]
+pub fn frictional_reference(
     law: &ContactLaw,
     p: &PairInput,
     spring: &mut [f64; 2],

@@ -3,6 +3,7 @@
 //!
 //! See ARCHITECTURE.md for where each physical concern lives.
 
+pub mod bench;
 pub mod boundary;
 pub mod cli;
 pub mod collide;

@@ -38,6 +38,8 @@ pub struct PairList {
     pub builds: u64,
     /// Reorder particles by cell at each build, for memory locality in the force loop.
     pub sort_particles: bool,
+    /// Scratch of the force pass (no allocation in the step loop).
+    pub work: crate::forces::PairWork,
 }
 
 impl PairList {
@@ -57,6 +59,16 @@ impl PairList {
         self.i.is_empty()
     }
 
+    /// Heap bytes of the list's arrays (Vec capacities).
+    pub fn heap_bytes(&self) -> usize {
+        fn cap<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        cap(&self.i) + cap(&self.j) + cap(&self.image_x) + cap(&self.image_y) + cap(&self.spring)
+            + cap(&self.incidence_start) + cap(&self.incidence) + cap(&self.x0) + cap(&self.y0)
+            + self.work.heap_bytes()
+    }
+
     #[inline]
     pub fn image(&self, k: usize) -> Image {
         Image {
@@ -67,16 +79,29 @@ impl PairList {
 
     /// Does the displacement criterion ask for a rebuild?
     pub fn needs_rebuild(&self, p: &Particles, b: &LeesEdwards) -> bool {
-        if self.x0.len() != p.len() {
+        let Some((x0, y0, dgamma)) = self.displacement_reference(p.len(), b) else {
             return true;
-        }
-        let dgamma = (b.offset - self.offset0) / b.ly;
+        };
         let mut max_u2: f64 = 0.0;
         for k in 0..p.len() {
-            let ux = p.x[k] - self.x0[k] - dgamma * self.y0[k];
-            let uy = p.y[k] - self.y0[k];
+            let ux = p.x[k] - x0[k] - dgamma * y0[k];
+            let uy = p.y[k] - y0[k];
             max_u2 = max_u2.max(ux * ux + uy * uy);
         }
+        self.rebuild_due(max_u2, dgamma)
+    }
+
+    /// Positions at the last build and the strain since, dgamma = (offset - offset0) / L_y,
+    /// at the box state `b`; None if the list was not built for `n` particles.
+    pub fn displacement_reference(&self, n: usize, b: &LeesEdwards) -> Option<(&[f64], &[f64], f64)> {
+        if self.x0.len() != n {
+            return None;
+        }
+        Some((&self.x0, &self.y0, (b.offset - self.offset0) / b.ly))
+    }
+
+    /// The criterion 2 max|u| + |dgamma| r_list > skin from max |u|^2.
+    pub fn rebuild_due(&self, max_u2: f64, dgamma: f64) -> bool {
         2.0 * max_u2.sqrt() + dgamma.abs() * self.r_list > self.skin
     }
 

@@ -105,12 +105,52 @@ impl Simulation {
         }
     }
 
-    /// One velocity-Verlet step.
+    /// One velocity-Verlet step: the fused passes of [`Simulation::step_reference`].
     pub fn step(&mut self) -> Result<()> {
+        let mut next = self.boundary.clone();
+        next.advance(self.dt);
+        let reference = self.list.displacement_reference(self.particles.len(), &next);
+        let dgamma = reference.map(|r| r.2);
+        let max_u2 = integrator::first_half_tracking(&mut self.particles, self.dt, reference, self.execution);
+        self.boundary.advance(self.dt);
+        if dgamma.is_none_or(|g| self.list.rebuild_due(max_u2, g)) {
+            self.list.rebuild(&mut self.particles, &mut self.boundary);
+        }
+        forces::compute_pairs(
+            &self.particles,
+            &self.boundary,
+            &mut self.list,
+            &self.law,
+            self.dt,
+            true,
+            &mut self.pair_forces,
+            self.execution,
+        );
+        let finite = forces::gather_and_kick(&mut self.particles, &self.list, &self.pair_forces, self.dt, self.execution);
+        self.step += 1;
+        self.time += self.dt;
+        if finite {
+            Ok(())
+        } else {
+            self.check_finite()
+        }
+    }
+
+    /// One step the straightforward way (separate serial passes, the reference force
+    /// routine): what [`Simulation::step`] must equal bit for bit (tests/optimised.rs).
+    pub fn step_reference(&mut self) -> Result<()> {
         integrator::first_half(&mut self.particles, self.dt);
         self.boundary.advance(self.dt);
         self.refresh_list();
-        self.compute_forces(true);
+        forces::compute_reference(
+            &mut self.particles,
+            &self.boundary,
+            &mut self.list,
+            &self.law,
+            self.dt,
+            true,
+            &mut self.pair_forces,
+        );
         integrator::second_half(&mut self.particles, self.dt);
         self.step += 1;
         self.time += self.dt;
@@ -165,6 +205,20 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    /// Heap bytes held by the state, the pair list and the per-pair results (Vec capacities).
+    pub fn heap_bytes(&self) -> usize {
+        fn cap<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        let p = &self.particles;
+        let l = &self.list;
+        cap(&p.id) + cap(&p.x) + cap(&p.y) + cap(&p.vx) + cap(&p.vy) + cap(&p.omega)
+            + cap(&p.radius) + cap(&p.mass) + cap(&p.inertia_factor) + cap(&p.fx) + cap(&p.fy)
+            + cap(&p.torque) + cap(&p.role)
+            + l.heap_bytes()
+            + cap(&self.pair_forces)
     }
 
     /// Spring of the pair with ids (a, b), oriented a-b (zero if not listed).

@@ -18,8 +18,11 @@ pub struct MeanError {
 /// Standard error from `blocks` equal blocks (trailing samples that do not fill a block are
 /// dropped from the error estimate, not from the mean).
 fn block_sem(x: &[f64], blocks: usize) -> f64 {
+    if blocks < 2 {
+        return f64::NAN;
+    }
     let len = x.len() / blocks;
-    if blocks < 2 || len == 0 {
+    if len == 0 {
         return f64::NAN;
     }
     let means: Vec<f64> = (0..blocks)

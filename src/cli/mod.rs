@@ -3,6 +3,7 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod bench_cmd;
 pub mod collide_cmd;
 pub mod shear_cmd;
 
@@ -19,6 +20,8 @@ pub enum Command {
     Collide(collide_cmd::CollideArgs),
     /// One strain-controlled measurement at a single rate.
     Shear(shear_cmd::ShearArgs),
+    /// Engine throughput, the race against LAMMPS, scaling with N, speed against error.
+    Bench(bench_cmd::BenchArgs),
 }
 
 pub fn main() -> i32 {
@@ -26,6 +29,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Collide(a) => collide_cmd::run(a),
         Command::Shear(a) => shear_cmd::run(a),
+        Command::Bench(a) => bench_cmd::run(a),
     };
     match result {
         Ok(()) => 0,

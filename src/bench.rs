@@ -1,0 +1,526 @@
+//! `fricjam bench`: throughput of the engine on a prepared sheared scene, raced against LAMMPS
+//! on the same scene; the cost against N (`--scaling`); and speed against error over dt
+//! (`--accuracy`). Everything here prints figures; nothing is a timed test.
+//!
+//! The race: one prepared state (random packing, relaxed, streaming profile imposed) is run
+//! by the engine and, written as a scene JSON, by `reference/bench.py` on 1 and 2 MPI ranks.
+//! Both sample sigma = -P_xy (kinetic part from peculiar velocities) every 100 steps at steps
+//! 100, 200, ..., N, so the mean stresses are comparable (they are means of different chaotic
+//! trajectories from one start: equal within their scatter, not bit for bit).
+
+use crate::boundary::LeesEdwards;
+use crate::collide::{collide, CollisionSetup};
+use crate::contact::ContactLaw;
+use crate::forces::Execution;
+use crate::measure;
+use crate::prepare;
+use crate::scene::Scene;
+use crate::simulation::{Simulation, DEFAULT_SKIN};
+use crate::state::Particles;
+use crate::stats;
+use crate::{Error, Result};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Stress samples every this many steps (as reference/bench.py's default).
+pub const SAMPLE_EVERY: u64 = 100;
+
+#[derive(Clone, Debug)]
+pub struct BenchRequest {
+    pub n: usize,
+    pub phi: f64,
+    pub rate: f64,
+    pub dt: f64,
+    pub steps: u64,
+    pub seed: u64,
+    pub mu: f64,
+    pub skin: f64,
+}
+
+impl BenchRequest {
+    pub fn validate(&self) -> Result<()> {
+        prepare::check_phi(self.phi)?;
+        prepare::paper_diameters(self.n)?;
+        if !(self.rate >= 0.0 && self.rate.is_finite()) {
+            return Err(Error::invalid("rate", self.rate, "the strain rate must be finite and >= 0"));
+        }
+        if !(self.dt > 0.0 && self.dt.is_finite()) {
+            return Err(Error::invalid("dt", self.dt, "must be > 0"));
+        }
+        if self.steps == 0 {
+            return Err(Error::invalid("steps", self.steps, "must be >= 1"));
+        }
+        if !(self.mu >= 0.0 && self.mu.is_finite()) {
+            return Err(Error::invalid("mu", self.mu, "must be finite and >= 0"));
+        }
+        if !(self.skin > 0.0 && self.skin.is_finite()) {
+            return Err(Error::invalid("skin", self.skin, "must be > 0"));
+        }
+        Ok(())
+    }
+
+    pub fn law(&self) -> ContactLaw {
+        ContactLaw {
+            mu: self.mu,
+            ..ContactLaw::default()
+        }
+    }
+}
+
+/// The prepared scene: random packing at phi, relaxed, with the streaming profile.
+pub fn prepare_scene(req: &BenchRequest) -> Result<Simulation> {
+    req.validate()?;
+    let (p, b) = prepare::random_packing(req.n, req.phi, req.seed)?;
+    start(p, b, req)
+}
+
+fn start(mut p: Particles, mut b: LeesEdwards, req: &BenchRequest) -> Result<Simulation> {
+    b.shear_rate = req.rate;
+    prepare::impose_profile(&mut p, req.rate);
+    Simulation::new(p, b, req.law(), req.dt, req.skin)
+}
+
+/// What one engine run measured.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct EngineRun {
+    pub steps: u64,
+    pub wall_s: f64,
+    /// CPU seconds of the process (user + system, all threads, 10 ms ticks) during the run:
+    /// about threads x wall_s when the machine is not shared.
+    pub cpu_s: f64,
+    pub atom_steps_per_s: f64,
+    pub sigma_mean: f64,
+    pub sigma_sem: f64,
+    pub samples: usize,
+    pub list_builds: u64,
+    pub pairs_listed: usize,
+    /// FNV-1a hash of the final positions, velocities, spins, forces and ids: equal hashes
+    /// for different thread counts show the runs are bit-identical.
+    pub state_hash: String,
+}
+
+/// Run `steps` steps, sampling sigma every [`SAMPLE_EVERY`] steps; the wall time includes
+/// the samples (about 1 % of the steps) but not the preparation.
+pub fn run_engine(sim: &mut Simulation, steps: u64) -> Result<EngineRun> {
+    let builds0 = sim.list.builds;
+    let mut sigma = Vec::with_capacity((steps / SAMPLE_EVERY) as usize + 1);
+    let cpu0 = process_cpu_s();
+    let t = Instant::now();
+    for k in 1..=steps {
+        sim.step()?;
+        if k % SAMPLE_EVERY == 0 {
+            sigma.push(measure::stress(sim).shear());
+        }
+    }
+    let wall_s = t.elapsed().as_secs_f64();
+    let cpu_s = process_cpu_s() - cpu0;
+    let me = stats::mean_error(&sigma, stats_blocks(sigma.len()));
+    Ok(EngineRun {
+        steps,
+        wall_s,
+        cpu_s,
+        atom_steps_per_s: sim.particles.len() as f64 * steps as f64 / wall_s,
+        sigma_mean: me.mean,
+        sigma_sem: me.sem,
+        samples: sigma.len(),
+        list_builds: sim.list.builds - builds0,
+        pairs_listed: sim.list.len(),
+        state_hash: state_hash(sim),
+    })
+}
+
+/// utime + stime of this process from /proc/self/stat, seconds (NaN if unavailable).
+pub fn process_cpu_s() -> f64 {
+    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // fields after the parenthesised command name; utime and stime are fields 14 and 15
+    let rest = &s[s.rfind(')').map_or(0, |k| k + 1)..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    (tick(11) + tick(12)) / 100.0
+}
+
+fn stats_blocks(samples: usize) -> usize {
+    (samples / 5).clamp(2, 20)
+}
+
+/// FNV-1a over the bits of the state, in index order.
+pub fn state_hash(sim: &Simulation) -> String {
+    let p = &sim.particles;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |v: u64| {
+        for byte in v.to_le_bytes() {
+            h ^= byte as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for a in [&p.x, &p.y, &p.vx, &p.vy, &p.omega, &p.fx, &p.fy, &p.torque] {
+        a.iter().for_each(|x| eat(x.to_bits()));
+    }
+    p.id.iter().for_each(|&i| eat(i as u64));
+    format!("{h:016x}")
+}
+
+/// What one reference/bench.py run reported.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LammpsRun {
+    pub ranks: usize,
+    pub atom_steps_per_s: f64,
+    pub loop_s: f64,
+    pub sigma_mean: f64,
+    pub samples: usize,
+}
+
+/// The folder holding bench.py: ./reference if present, else the crate's own.
+pub fn reference_dir() -> PathBuf {
+    let here = PathBuf::from("reference");
+    if here.join("bench.py").exists() {
+        return here;
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("reference")
+}
+
+/// Run LAMMPS on `scene` for `steps` steps on `ranks` MPI ranks via reference/bench.py.
+pub fn run_lammps(scene: &Path, steps: u64, ranks: usize) -> Result<LammpsRun> {
+    let script = reference_dir().join("bench.py");
+    let out = std::process::Command::new("python3")
+        .arg(&script)
+        .arg(scene)
+        .args(["--steps", &steps.to_string(), "--ranks", &ranks.to_string()])
+        .args(["--sample-every", &SAMPLE_EVERY.to_string(), "--json"])
+        .output()
+        .map_err(|e| Error::Other(format!("cannot run python3 {}: {e}", script.display())))?;
+    if !out.status.success() {
+        return Err(Error::Other(format!(
+            "{} --ranks {ranks} failed ({}): {} (is the LAMMPS venv set up? reference/setup_venv.sh)",
+            script.display(),
+            out.status,
+            String::from_utf8_lossy(&out.stderr).trim()
+        )));
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let v: serde_json::Value = serde_json::from_str(text.trim().lines().last().unwrap_or(""))
+        .map_err(|e| Error::Other(format!("bench.py printed no JSON ({e}): {text}")))?;
+    let num = |k: &str| v.get(k).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
+    Ok(LammpsRun {
+        ranks,
+        atom_steps_per_s: num("atom_steps_per_s"),
+        loop_s: num("loop_s"),
+        sigma_mean: num("sigma_mean"),
+        samples: num("n_samples") as usize,
+    })
+}
+
+/// The race: engine on the prepared scene, then LAMMPS on 1 and 2 ranks from the same state.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Race {
+    pub n: usize,
+    pub steps: u64,
+    pub threads: usize,
+    pub engine_atom_steps_per_s: f64,
+    pub engine_sigma_mean: f64,
+    pub engine_sigma_sem: f64,
+    pub engine_wall_s: f64,
+    pub engine_cpu_s: f64,
+    pub engine_list_builds: u64,
+    pub engine_pairs_listed: usize,
+    pub engine_state_hash: String,
+    pub lammps_1rank_atom_steps_per_s: Option<f64>,
+    pub lammps_2rank_atom_steps_per_s: Option<f64>,
+    pub lammps_1rank_sigma_mean: Option<f64>,
+    pub lammps_2rank_sigma_mean: Option<f64>,
+    pub ratio_vs_best_lammps: Option<f64>,
+    pub prepare_s: f64,
+}
+
+pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<Race> {
+    let t0 = Instant::now();
+    let mut sim = prepare_scene(req)?;
+    if threads == 1 {
+        sim.execution = Execution::Serial;
+    }
+    let prepare_s = t0.elapsed().as_secs_f64();
+    let mut lammps = Vec::new();
+    if against_lammps {
+        let dir = std::env::temp_dir().join(format!("fricjam-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let path = dir.join("bench_scene.json");
+        Scene::from_simulation(&sim, "bench_scene", "fricjam bench: prepared sheared packing", req.steps, req.steps)
+            .save(&path)?;
+        let runs: Result<Vec<LammpsRun>> = [1, 2].iter().map(|&r| run_lammps(&path, req.steps, r)).collect();
+        let _ = std::fs::remove_dir_all(&dir);
+        lammps = runs?;
+    }
+    let e = run_engine(&mut sim, req.steps)?;
+    let best = lammps.iter().map(|l| l.atom_steps_per_s).fold(f64::NAN, f64::max);
+    let get = |r: usize, f: fn(&LammpsRun) -> f64| lammps.iter().find(|l| l.ranks == r).map(f);
+    Ok(Race {
+        n: req.n,
+        steps: req.steps,
+        threads,
+        engine_atom_steps_per_s: e.atom_steps_per_s,
+        engine_sigma_mean: e.sigma_mean,
+        engine_sigma_sem: e.sigma_sem,
+        engine_wall_s: e.wall_s,
+        engine_cpu_s: e.cpu_s,
+        engine_list_builds: e.list_builds,
+        engine_pairs_listed: e.pairs_listed,
+        engine_state_hash: e.state_hash,
+        lammps_1rank_atom_steps_per_s: get(1, |l| l.atom_steps_per_s),
+        lammps_2rank_atom_steps_per_s: get(2, |l| l.atom_steps_per_s),
+        lammps_1rank_sigma_mean: get(1, |l| l.sigma_mean),
+        lammps_2rank_sigma_mean: get(2, |l| l.sigma_mean),
+        ratio_vs_best_lammps: if against_lammps { Some(e.atom_steps_per_s / best) } else { None },
+        prepare_s,
+    })
+}
+
+/// One row of `--scaling`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ScalingRow {
+    pub n: usize,
+    pub steps: u64,
+    pub atom_steps_per_s: f64,
+    /// Heap bytes of the simulation state (Vec capacities) per particle.
+    pub bytes_per_particle: f64,
+    pub list_builds: u64,
+    pub pairs_per_particle: f64,
+    pub prepare_s: f64,
+}
+
+pub const SCALING_N: [usize; 5] = [2000, 8000, 32000, 128000, 512000];
+
+/// Steps for size n: about 1e8 atom-steps, at least 200 steps (~ 10 s at 1e7 atom-steps/s).
+pub fn scaling_steps(n: usize) -> u64 {
+    (1e8 / n as f64).round().clamp(200.0, 20000.0) as u64
+}
+
+/// Throughput against N. N = 2000 and 8000 are prepared directly; larger N tile the relaxed
+/// periodic 8000-disk packing k x k times (still relaxed and periodic; preparing 512000 disks
+/// by steepest descent would dominate the run), then the list sort gives the same locality.
+pub fn scaling(req: &BenchRequest, sizes: &[usize], serial: bool) -> Result<Vec<ScalingRow>> {
+    let mut rows = Vec::new();
+    let mut base: Option<(Particles, LeesEdwards)> = None;
+    for &n in sizes {
+        let t0 = Instant::now();
+        let (p, b) = if n <= 8000 || n % 8000 != 0 || !is_square(n / 8000) {
+            prepare::random_packing(n, req.phi, req.seed)?
+        } else {
+            if base.is_none() {
+                base = Some(prepare::random_packing(8000, req.phi, req.seed)?);
+            }
+            let (bp, bb) = base.as_ref().unwrap();
+            tile(bp, bb, (n / 8000).isqrt())
+        };
+        let mut sim = start(p, b, &BenchRequest { n, ..req.clone() })?;
+        if serial {
+            sim.execution = Execution::Serial;
+        }
+        let prepare_s = t0.elapsed().as_secs_f64();
+        let steps = scaling_steps(n);
+        let e = run_engine(&mut sim, steps)?;
+        rows.push(ScalingRow {
+            n,
+            steps,
+            atom_steps_per_s: e.atom_steps_per_s,
+            bytes_per_particle: sim.heap_bytes() as f64 / n as f64,
+            list_builds: e.list_builds,
+            pairs_per_particle: sim.list.len() as f64 / n as f64,
+            prepare_s,
+        });
+    }
+    Ok(rows)
+}
+
+fn is_square(k: usize) -> bool {
+    k.isqrt() * k.isqrt() == k
+}
+
+/// k x k periodic copies of an unsheared packing (offset 0), ids renumbered.
+pub fn tile(p: &Particles, b: &LeesEdwards, k: usize) -> (Particles, LeesEdwards) {
+    assert!(b.offset.rem_euclid(b.lx) == 0.0, "tiling needs an unsheared box");
+    let (mut x, mut y, mut d) = (Vec::new(), Vec::new(), Vec::new());
+    for ty in 0..k {
+        for tx in 0..k {
+            for i in 0..p.len() {
+                x.push(p.x[i].rem_euclid(b.lx) + tx as f64 * b.lx);
+                y.push(p.y[i].rem_euclid(b.ly) + ty as f64 * b.ly);
+                d.push(p.diameter(i));
+            }
+        }
+    }
+    (
+        Particles::from_positions(x, y, &d),
+        LeesEdwards::new(k as f64 * b.lx, k as f64 * b.ly, 0.0),
+    )
+}
+
+/// Peak resident memory of this process (VmHWM), bytes, if /proc says.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// dt values of `--accuracy`.
+pub const ACCURACY_DT: [f64; 5] = [0.2, 0.1, 0.05, 0.025, 0.0125];
+
+/// One row of `--accuracy`; `None` marks a run that went unstable (or was rejected).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct AccuracyRow {
+    pub dt: f64,
+    /// (e_n - exp(-pi)) / exp(-pi), head-on collision of two unit disks (SPEC 7).
+    pub e_n_rel_error: Option<f64>,
+    /// (t_c - pi) / pi.
+    pub contact_time_rel_error: Option<f64>,
+    /// max_t |E(t) - E(0)| / E(0), frictionless undamped gas over T = 200.
+    pub energy_drift: Option<f64>,
+    pub sigma_mean: Option<f64>,
+    pub sigma_sem: Option<f64>,
+    /// sigma_mean - sigma_0 with sigma_0 the dt -> 0 extrapolation (below).
+    pub sigma_error: Option<f64>,
+    pub atom_steps_per_s: Option<f64>,
+    /// "ok" or why the sheared scene has no figures ("unstable: ...").
+    pub sheared_status: String,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Accuracy {
+    pub rows: Vec<AccuracyRow>,
+    /// Richardson extrapolation of sigma to dt -> 0 from the two smallest dt, assuming the
+    /// O(dt) error of the restitution (SPEC 7): sigma_0 = 2 sigma(dt/2) - sigma(dt).
+    pub sigma_extrapolated: Option<f64>,
+    pub sigma_extrapolated_sem: Option<f64>,
+    pub sheared_scene: String,
+}
+
+/// The fixed sheared scene of `--accuracy`.
+pub const ACCURACY_SCENE: (usize, f64, f64, f64, f64) = (1024, 0.80, 1e-2, 0.5, 1.5);
+
+pub fn accuracy(seed: u64) -> Result<Accuracy> {
+    let (n, phi, rate, strain_wait, strain_measure) = ACCURACY_SCENE;
+    let (p0, b0) = prepare::random_packing(n, phi, seed)?;
+    let mut rows = Vec::new();
+    for &dt in &ACCURACY_DT {
+        let head_on = CollisionSetup {
+            d1: 1.0,
+            d2: 1.0,
+            vn: 1e-3,
+            vt: 0.0,
+            omega1: 0.0,
+            omega2: 0.0,
+            law: ContactLaw::default(),
+            dt,
+        };
+        let (e_n_rel_error, contact_time_rel_error) = match collide(&head_on) {
+            Ok(c) => {
+                let en = (-std::f64::consts::PI).exp();
+                (Some((c.e_n - en) / en), Some((c.contact_time - std::f64::consts::PI) / std::f64::consts::PI))
+            }
+            Err(_) => (None, None),
+        };
+        let energy_drift = gas_energy_drift(dt, seed).ok();
+        let req = BenchRequest {
+            n,
+            phi,
+            rate,
+            dt,
+            steps: 1,
+            seed,
+            mu: 2.0,
+            skin: DEFAULT_SKIN,
+        };
+        let sheared = (|| -> Result<(stats::MeanError, f64)> {
+            let mut sim = start(p0.clone(), b0.clone(), &req)?;
+            let steps_for = |strain: f64| (strain / (rate * dt)).round() as u64;
+            sim.run(steps_for(strain_wait))?;
+            let every = (steps_for(strain_measure) / 2000).max(1);
+            let mut sigma = Vec::new();
+            let t = Instant::now();
+            let steps = steps_for(strain_measure);
+            for k in 1..=steps {
+                sim.step()?;
+                if k % every == 0 {
+                    sigma.push(measure::stress(&sim).shear());
+                }
+            }
+            let speed = n as f64 * steps as f64 / t.elapsed().as_secs_f64();
+            // a spin instability can grow without reaching infinity: bound the spin energy
+            let e = measure::energies(&sim);
+            if !(e.rotational <= 1e3 * (e.translational_peculiar + 1e-12) + 1.0) {
+                return Err(Error::Other(format!("rotational energy {:.3e}", e.rotational)));
+            }
+            Ok((stats::mean_error(&sigma, 20), speed))
+        })();
+        let (sm, ss, speed, status) = match sheared {
+            Ok((me, s)) => (Some(me.mean), Some(me.sem), Some(s), "ok".to_string()),
+            Err(e) => (None, None, None, format!("unstable: {}", first_words(&e.to_string()))),
+        };
+        rows.push(AccuracyRow {
+            dt,
+            e_n_rel_error,
+            contact_time_rel_error,
+            energy_drift,
+            sigma_mean: sm,
+            sigma_sem: ss,
+            sigma_error: None,
+            atom_steps_per_s: speed,
+            sheared_status: status,
+        });
+    }
+    let k = rows.len();
+    let (mut s0, mut e0) = (None, None);
+    if let (Some(a), Some(ea), Some(b), Some(eb)) =
+        (rows[k - 1].sigma_mean, rows[k - 1].sigma_sem, rows[k - 2].sigma_mean, rows[k - 2].sigma_sem)
+    {
+        s0 = Some(2.0 * a - b);
+        e0 = Some((4.0 * ea * ea + eb * eb).sqrt());
+        for r in rows.iter_mut() {
+            r.sigma_error = r.sigma_mean.map(|s| s - 2.0 * a + b);
+        }
+    }
+    Ok(Accuracy {
+        rows,
+        sigma_extrapolated: s0,
+        sigma_extrapolated_sem: e0,
+        sheared_scene: format!(
+            "N = {n}, phi = {phi}, rate = {rate}, mu = 2, seed {seed}: strain {strain_wait} waited, {strain_measure} measured"
+        ),
+    })
+}
+
+fn first_words(s: &str) -> String {
+    s.chars().take(90).collect()
+}
+
+/// Worst relative total-energy error of a frictionless undamped gas (256 disks, phi 0.7,
+/// random velocities of order 0.1) over T = 200.
+pub fn gas_energy_drift(dt: f64, seed: u64) -> Result<f64> {
+    use rand::{Rng, SeedableRng};
+    let (mut p, b) = prepare::random_packing(256, 0.7, seed)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    for k in 0..p.len() {
+        p.vx[k] = 0.2 * (rng.gen::<f64>() - 0.5);
+        p.vy[k] = 0.2 * (rng.gen::<f64>() - 0.5);
+    }
+    let law = ContactLaw {
+        mu: 0.0,
+        gamma_n: 0.0,
+        gamma_t: 0.0,
+        ..ContactLaw::default()
+    };
+    let mut sim = Simulation::new(p, b, law, dt, DEFAULT_SKIN)?.with_execution(Execution::Serial);
+    let energy = |s: &Simulation| {
+        let e = measure::energies(s);
+        e.translational_lab + e.rotational + e.elastic
+    };
+    let e0 = energy(&sim);
+    let mut worst: f64 = 0.0;
+    for _ in 0..(200.0 / dt).round() as u64 {
+        sim.step()?;
+        worst = worst.max((energy(&sim) - e0).abs() / e0);
+    }
+    Ok(worst)
+}

@@ -1,0 +1,159 @@
+//! `fricjam bench`: engine throughput on the prepared 8000-disk scene, the race against
+//! LAMMPS (`--against-lammps`), cost against N (`--scaling`) and speed against error over dt
+//! (`--accuracy`). See [`crate::bench`].
+
+use crate::bench::{self, BenchRequest};
+use crate::simulation::DEFAULT_SKIN;
+use crate::Error;
+use clap::Args;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    #[arg(long, default_value_t = 8000)]
+    pub n: usize,
+    #[arg(long, default_value_t = 0.80, allow_negative_numbers = true)]
+    pub phi: f64,
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
+    pub rate: f64,
+    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
+    pub dt: f64,
+    #[arg(long, default_value_t = 10000)]
+    pub steps: u64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
+    pub mu: f64,
+    /// Verlet skin (default: the engine's, chosen by this benchmark).
+    #[arg(long, default_value_t = DEFAULT_SKIN, allow_negative_numbers = true)]
+    pub skin: f64,
+    /// Rayon threads (default: all cores); 1 runs the serial path.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Also run reference/bench.py on the same scene on 1 and 2 MPI ranks.
+    #[arg(long)]
+    pub against_lammps: bool,
+    /// Throughput and memory for N = 2000 ... 512000 instead of the race.
+    #[arg(long, conflicts_with_all = ["accuracy", "against_lammps"])]
+    pub scaling: bool,
+    /// Table of errors and speed over dt instead of the race.
+    #[arg(long, conflicts_with = "against_lammps")]
+    pub accuracy: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: BenchArgs) -> crate::Result<()> {
+    let threads = match a.threads {
+        Some(0) => return Err(Error::invalid("threads", 0, "must be >= 1")),
+        Some(t) if t > 1024 => return Err(Error::invalid("threads", t, "must be <= 1024")),
+        Some(t) => t,
+        None => rayon::current_num_threads(),
+    };
+    let req = BenchRequest {
+        n: a.n,
+        phi: a.phi,
+        rate: a.rate,
+        dt: a.dt,
+        steps: a.steps,
+        seed: a.seed,
+        mu: a.mu,
+        skin: a.skin,
+    };
+    req.validate()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Other(format!("thread pool: {e}")))?;
+    pool.install(|| {
+        if a.scaling {
+            scaling(&req, threads, a.json)
+        } else if a.accuracy {
+            accuracy(&req, a.json)
+        } else {
+            race(&req, a.against_lammps, threads, a.json)
+        }
+    })
+}
+
+fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate::Result<()> {
+    let r = bench::race(req, against, threads)?;
+    if json {
+        return super::print_json(&r);
+    }
+    println!(
+        "scene: N = {}, phi = {}, rate = {}, dt = {}, mu = {}, skin = {}, {} steps",
+        req.n, req.phi, req.rate, req.dt, req.mu, req.skin, req.steps
+    );
+    println!(
+        "engine        {:>10.3e} atom-steps/s  ({} threads, {:.2} s wall, {:.2} s CPU, {} builds, {} pairs, sigma {:.6e} +- {:.1e}, state {})",
+        r.engine_atom_steps_per_s, r.threads, r.engine_wall_s, r.engine_cpu_s, r.engine_list_builds, r.engine_pairs_listed,
+        r.engine_sigma_mean, r.engine_sigma_sem, r.engine_state_hash
+    );
+    for (label, s, sig) in [
+        ("LAMMPS 1 rank", r.lammps_1rank_atom_steps_per_s, r.lammps_1rank_sigma_mean),
+        ("LAMMPS 2 rank", r.lammps_2rank_atom_steps_per_s, r.lammps_2rank_sigma_mean),
+    ] {
+        if let (Some(s), Some(sig)) = (s, sig) {
+            println!("{label} {s:>10.3e} atom-steps/s  (sigma {sig:.6e})");
+        }
+    }
+    if let Some(x) = r.ratio_vs_best_lammps {
+        println!("ratio vs best LAMMPS: {x:.2}");
+    }
+    Ok(())
+}
+
+fn scaling(req: &BenchRequest, threads: usize, json: bool) -> crate::Result<()> {
+    let rows = bench::scaling(req, &bench::SCALING_N, threads == 1)?;
+    let peak = bench::peak_rss_bytes();
+    if json {
+        return super::print_json(&serde_json::json!({ "threads": threads, "rows": rows, "peak_rss_bytes": peak }));
+    }
+    println!("threads {threads}; phi {}, rate {}, dt {}, mu {}", req.phi, req.rate, req.dt, req.mu);
+    println!("{:>8} {:>7} {:>14} {:>10} {:>9} {:>7} {:>9}", "N", "steps", "atom-steps/s", "B/particle", "pairs/N", "builds", "prep s");
+    for r in &rows {
+        println!(
+            "{:>8} {:>7} {:>14.4e} {:>10.0} {:>9.3} {:>7} {:>9.1}",
+            r.n, r.steps, r.atom_steps_per_s, r.bytes_per_particle, r.pairs_per_particle, r.list_builds, r.prepare_s
+        );
+    }
+    if let Some(p) = peak {
+        println!("peak RSS of the process (VmHWM): {:.1} MiB", p as f64 / (1 << 20) as f64);
+    }
+    Ok(())
+}
+
+fn accuracy(req: &BenchRequest, json: bool) -> crate::Result<()> {
+    let a = bench::accuracy(req.seed)?;
+    if json {
+        return super::print_json(&a);
+    }
+    let f = |v: Option<f64>, w: usize| match v {
+        Some(x) => format!("{x:>w$.3e}"),
+        None => format!("{:>w$}", "unstable"),
+    };
+    println!("sheared scene: {}", a.sheared_scene);
+    println!(
+        "{:>7} {:>11} {:>11} {:>11} {:>11} {:>10} {:>11} {:>11}  status",
+        "dt", "e_n err", "t_c err", "E drift", "sigma", "sem", "sigma-s0", "atom-st/s"
+    );
+    for r in &a.rows {
+        println!(
+            "{:>7} {} {} {} {} {} {} {}  {}",
+            r.dt,
+            f(r.e_n_rel_error, 11),
+            f(r.contact_time_rel_error, 11),
+            f(r.energy_drift, 11),
+            f(r.sigma_mean, 11),
+            f(r.sigma_sem, 10),
+            f(r.sigma_error, 11),
+            f(r.atom_steps_per_s, 11),
+            r.sheared_status
+        );
+    }
+    if let (Some(s), Some(e)) = (a.sigma_extrapolated, a.sigma_extrapolated_sem) {
+        println!("sigma(dt -> 0) = {s:.4e} +- {e:.1e} (Richardson, O(dt), from the two smallest dt)");
+    }
+    println!("e_n, t_c: head-on collision of unit disks vs exp(-pi), pi; E drift: max |dE|/E0 of a mu = 0, gamma = 0 gas (256 disks, T = 200)");
+    Ok(())
+}

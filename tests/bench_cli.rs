@@ -1,0 +1,74 @@
+//! `fricjam bench` argument errors: exit code 2 and a message naming the argument.
+
+use std::process::Command;
+
+fn bench(args: &[&str]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_fricjam")).arg("bench").args(args).output().unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn bad_arguments_exit_2_naming_the_argument() {
+    for (args, name) in [
+        (&["--n", "8001"][..], "n"),
+        (&["--n", "0"][..], "n"),
+        (&["--phi", "0.95"][..], "phi"),
+        (&["--phi", "-0.1"][..], "phi"),
+        (&["--rate", "-0.001"][..], "rate"),
+        (&["--rate=-1e-3"][..], "rate"),
+        (&["--dt", "0"][..], "dt"),
+        (&["--dt", "0.3"][..], "dt"),
+        (&["--steps", "0"][..], "steps"),
+        (&["--threads", "0"][..], "threads"),
+        (&["--mu", "-1"][..], "mu"),
+        (&["--skin", "0"][..], "skin"),
+    ] {
+        let base: &[&str] = match name {
+            "n" => &["--steps", "1"],
+            "steps" => &["--n", "64"],
+            _ => &["--n", "64", "--steps", "1"],
+        };
+        let (code, err) = bench(&[base, args].concat());
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(&format!("invalid {name} = ")), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn malformed_and_conflicting_flags_exit_2() {
+    for (args, word) in [
+        (&["--steps", "ten"][..], "--steps"),
+        (&["--threads", "two"][..], "--threads"),
+        (&["--scaling", "--against-lammps"][..], "--against-lammps"),
+        (&["--accuracy", "--scaling"][..], "--scaling"),
+        (&["--frobnicate"][..], "--frobnicate"),
+    ] {
+        let (code, err) = bench(args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(word), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn small_run_prints_the_race_keys_as_json() {
+    let out = Command::new(env!("CARGO_BIN_EXE_fricjam"))
+        .args(["bench", "--n", "64", "--steps", "200", "--threads", "1", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "engine_atom_steps_per_s",
+        "lammps_1rank_atom_steps_per_s",
+        "lammps_2rank_atom_steps_per_s",
+        "ratio_vs_best_lammps",
+        "threads",
+        "engine_sigma_mean",
+        "lammps_1rank_sigma_mean",
+        "lammps_2rank_sigma_mean",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["threads"], 1);
+    assert!(v["engine_atom_steps_per_s"].as_f64().unwrap() > 0.0);
+}

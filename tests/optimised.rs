@@ -1,0 +1,98 @@
+//! The optimised step (fused passes, branch-free kernel and gather, parallel) must equal the
+//! straightforward one (`Simulation::step_reference`: serial separate passes,
+//! `contact::frictional_reference`, branchy gather) bit for bit, over sheared frictional runs
+//! with many list rebuilds, sliding contacts and Lees-Edwards crossings.
+
+use fricjam::contact::ContactLaw;
+use fricjam::forces::Execution;
+use fricjam::prepare;
+use fricjam::simulation::Simulation;
+
+fn sheared(n: usize, phi: f64, rate: f64, mu: f64, seed: u64) -> Simulation {
+    let (mut p, mut b) = prepare::random_packing(n, phi, seed).unwrap();
+    b.shear_rate = rate;
+    prepare::impose_profile(&mut p, rate);
+    let law = ContactLaw { mu, ..ContactLaw::default() };
+    Simulation::new(p, b, law, 0.05, 0.3).unwrap()
+}
+
+fn bits(sim: &Simulation) -> Vec<u64> {
+    let p = &sim.particles;
+    let mut v: Vec<u64> = Vec::new();
+    for a in [&p.x, &p.y, &p.vx, &p.vy, &p.omega, &p.fx, &p.fy, &p.torque] {
+        v.extend(a.iter().map(|x| x.to_bits()));
+    }
+    v.extend(p.id.iter().map(|&i| i as u64));
+    v.extend(sim.list.spring.iter().flat_map(|s| [s[0].to_bits(), s[1].to_bits()]));
+    v.extend(sim.pair_forces.iter().map(|o| (o.touching as u64) | ((o.sliding as u64) << 1)));
+    v
+}
+
+#[test]
+fn optimised_step_equals_reference_step_bit_for_bit() {
+    // mu 2 (many sliding contacts), mu 1e6 (sticking) and mu 0 (frictionless kernel)
+    for (mu, rate) in [(2.0, 0.05), (1e6, 0.02), (0.0, 0.05)] {
+        let base = sheared(512, 0.82, rate, mu, 7);
+        let mut reference = base.clone().with_execution(Execution::Serial);
+        let mut serial = base.clone().with_execution(Execution::Serial);
+        let mut parallel = base.clone().with_execution(Execution::Parallel);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+        let (mut sliding_seen, mut checked) = (0usize, 0usize);
+        for block in 0..30 {
+            for _ in 0..40 {
+                reference.step_reference().unwrap();
+                serial.step().unwrap();
+                pool.install(|| parallel.step().unwrap());
+            }
+            let r = bits(&reference);
+            assert!(bits(&serial) == r, "mu {mu}: serial optimised differs at block {block}");
+            assert!(bits(&parallel) == r, "mu {mu}: parallel optimised differs at block {block}");
+            sliding_seen += reference.pair_forces.iter().filter(|o| o.sliding).count();
+            checked += 1;
+        }
+        assert!(reference.list.builds > 10, "only {} builds", reference.list.builds);
+        assert_eq!(reference.list.builds, serial.list.builds);
+        if mu == 2.0 {
+            assert!(sliding_seen > 100, "{sliding_seen} sliding contacts seen");
+        }
+        assert!(checked == 30 && fricjam::measure::contacts(&reference).contacts > 200);
+    }
+}
+
+#[test]
+fn optimised_kernel_equals_reference_kernel_on_random_inputs() {
+    use fricjam::contact::{frictional, frictional_reference, PairInput};
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let mut u = |a: f64| a * (2.0 * rng.gen::<f64>() - 1.0);
+    let mut sliding = 0;
+    for k in 0..200_000 {
+        let p = PairInput {
+            dx: u(1.0),
+            dy: u(1.0),
+            dvx: u(0.5),
+            dvy: u(0.5),
+            omega_i: u(1.0),
+            omega_j: u(1.0),
+            radius_i: 0.35 + u(0.15).abs(),
+            radius_j: 0.35 + u(0.15).abs(),
+        };
+        let law = ContactLaw { mu: [2.0, 0.1, 1e6][k % 3], ..ContactLaw::default() };
+        // springs zero in a tenth of the cases (the |xi| = 0 branch)
+        let s = if k % 10 == 0 { [0.0, 0.0] } else { [u(0.3), u(0.3)] };
+        for advance in [true, false] {
+            let (mut s1, mut s2) = (s, s);
+            let a = frictional(&law, &p, &mut s1, 0.05, advance);
+            let b = frictional_reference(&law, &p, &mut s2, 0.05, advance);
+            let same = |x: f64, y: f64| x.to_bits() == y.to_bits();
+            assert!(
+                same(a.fx, b.fx) && same(a.fy, b.fy) && same(a.torque_i, b.torque_i) && same(a.torque_j, b.torque_j),
+                "case {k}: {a:?} vs {b:?}"
+            );
+            assert!(a.touching == b.touching && a.sliding == b.sliding, "case {k}");
+            assert!(same(s1[0], s2[0]) && same(s1[1], s2[1]), "case {k}: springs");
+            sliding += a.sliding as usize;
+        }
+    }
+    assert!(sliding > 10_000, "{sliding}");
+}
