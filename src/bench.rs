@@ -396,6 +396,11 @@ pub struct Accuracy {
     pub sheared_scene: String,
 }
 
+/// Above this dt a dense frictional packing has an unstable spin mode (between 0.10 and
+/// 0.12, SPEC section 7), hidden by the Coulomb cone: the run stays finite but wrong, so
+/// `--accuracy` reports the sheared scene there as unstable instead of a stress.
+pub const MANY_CONTACT_DT_LIMIT: f64 = 0.11;
+
 /// The fixed sheared scene of `--accuracy`.
 pub const ACCURACY_SCENE: (usize, f64, f64, f64, f64) = (1024, 0.80, 1e-2, 0.5, 1.5);
 
@@ -433,6 +438,11 @@ pub fn accuracy(seed: u64) -> Result<Accuracy> {
             skin: DEFAULT_SKIN,
         };
         let sheared = (|| -> Result<(stats::MeanError, f64)> {
+            if dt > MANY_CONTACT_DT_LIMIT {
+                return Err(Error::Other(format!(
+                    "dt > {MANY_CONTACT_DT_LIMIT}, the many-contact spin-mode limit (SPEC 7)"
+                )));
+            }
             let mut sim = start(p0.clone(), b0.clone(), &req)?;
             let steps_for = |strain: f64| (strain / (rate * dt)).round() as u64;
             sim.run(steps_for(strain_wait))?;
