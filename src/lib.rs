@@ -3,16 +3,21 @@
 //!
 //! See ARCHITECTURE.md for where each physical concern lives.
 
+pub mod analysis;
 pub mod bench;
 pub mod boundary;
 pub mod cli;
+pub mod checkpoint;
 pub mod collide;
+pub mod config;
 pub mod contact;
 pub mod error;
 pub mod forces;
 pub mod integrator;
 pub mod measure;
+pub mod model;
 pub mod neighbours;
+pub mod plot;
 pub mod prepare;
 pub mod io;
 pub mod protocol;
@@ -20,5 +25,6 @@ pub mod scene;
 pub mod simulation;
 pub mod state;
 pub mod stats;
+pub mod validate;
 
 pub use error::{Error, Result};

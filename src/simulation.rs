@@ -26,6 +26,12 @@ pub struct Simulation {
     /// Results of the last force evaluation, one per listed pair.
     pub pair_forces: Vec<PairOutput>,
     pub execution: Execution,
+    /// Opt-in LAMMPS timing of the box tilt (default off): advance the Lees-Edwards offset
+    /// after the force computation instead of before it, so that the forces of step n see the
+    /// offset of step n-1, as LAMMPS `fix deform` (end_of_step) does (reference/SCENES.md 4).
+    /// Only for exact trajectory cross-checks against LAMMPS (`fricjam validate`); the default
+    /// uses the offset of the current positions.
+    pub lammps_tilt_lag: bool,
 }
 
 impl Simulation {
@@ -73,6 +79,7 @@ impl Simulation {
             list,
             pair_forces: Vec::new(),
             execution: Execution::Parallel,
+            lammps_tilt_lag: false,
         };
         sim.list.rebuild(&mut sim.particles, &mut sim.boundary);
         sim.compute_forces(false);
@@ -107,12 +114,18 @@ impl Simulation {
 
     /// One velocity-Verlet step: the fused passes of [`Simulation::step_reference`].
     pub fn step(&mut self) -> Result<()> {
+        // the box the list check and the forces see: advanced now, or after the forces with
+        // LAMMPS's tilt lag
         let mut next = self.boundary.clone();
-        next.advance(self.dt);
+        if !self.lammps_tilt_lag {
+            next.advance(self.dt);
+        }
         let reference = self.list.displacement_reference(self.particles.len(), &next);
         let dgamma = reference.map(|r| r.2);
         let max_u2 = integrator::first_half_tracking(&mut self.particles, self.dt, reference, self.execution);
-        self.boundary.advance(self.dt);
+        if !self.lammps_tilt_lag {
+            self.boundary.advance(self.dt);
+        }
         if dgamma.is_none_or(|g| self.list.rebuild_due(max_u2, g)) {
             self.list.rebuild(&mut self.particles, &mut self.boundary);
         }
@@ -126,6 +139,9 @@ impl Simulation {
             &mut self.pair_forces,
             self.execution,
         );
+        if self.lammps_tilt_lag {
+            self.boundary.advance(self.dt);
+        }
         let finite = forces::gather_and_kick(&mut self.particles, &self.list, &self.pair_forces, self.dt, self.execution);
         self.step += 1;
         self.time += self.dt;
@@ -140,7 +156,9 @@ impl Simulation {
     /// routine): what [`Simulation::step`] must equal bit for bit (tests/optimised.rs).
     pub fn step_reference(&mut self) -> Result<()> {
         integrator::first_half(&mut self.particles, self.dt);
-        self.boundary.advance(self.dt);
+        if !self.lammps_tilt_lag {
+            self.boundary.advance(self.dt);
+        }
         self.refresh_list();
         forces::compute_reference(
             &mut self.particles,
@@ -151,6 +169,9 @@ impl Simulation {
             true,
             &mut self.pair_forces,
         );
+        if self.lammps_tilt_lag {
+            self.boundary.advance(self.dt);
+        }
         integrator::second_half(&mut self.particles, self.dt);
         self.step += 1;
         self.time += self.dt;

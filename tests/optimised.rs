@@ -31,8 +31,10 @@ fn bits(sim: &Simulation) -> Vec<u64> {
 #[test]
 fn optimised_step_equals_reference_step_bit_for_bit() {
     // mu 2 (many sliding contacts), mu 1e6 (sticking) and mu 0 (frictionless kernel)
-    for (mu, rate) in [(2.0, 0.05), (1e6, 0.02), (0.0, 0.05)] {
-        let base = sheared(512, 0.82, rate, mu, 7);
+    // the last case runs with LAMMPS's tilt lag (box advanced after the forces)
+    for (mu, rate, lag) in [(2.0, 0.05, false), (1e6, 0.02, false), (0.0, 0.05, false), (2.0, 0.05, true)] {
+        let mut base = sheared(512, 0.82, rate, mu, 7);
+        base.lammps_tilt_lag = lag;
         let mut reference = base.clone().with_execution(Execution::Serial);
         let mut serial = base.clone().with_execution(Execution::Serial);
         let mut parallel = base.clone().with_execution(Execution::Parallel);
@@ -52,7 +54,7 @@ fn optimised_step_equals_reference_step_bit_for_bit() {
         }
         assert!(reference.list.builds > 10, "only {} builds", reference.list.builds);
         assert_eq!(reference.list.builds, serial.list.builds);
-        if mu == 2.0 {
+        if mu == 2.0 && !lag {
             assert!(sliding_seen > 100, "{sliding_seen} sliding contacts seen");
         }
         assert!(checked == 30 && fricjam::measure::contacts(&reference).contacts > 200);

@@ -3,9 +3,15 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod analyze_cmd;
 pub mod bench_cmd;
 pub mod collide_cmd;
+pub mod model_cmd;
+pub mod plot_cmd;
+pub mod run_cmd;
+pub mod scene_cmd;
 pub mod shear_cmd;
+pub mod validate_cmd;
 
 #[derive(Parser, Debug)]
 #[command(name = "fricjam", version, about = "DEM engine and validation harness for sheared frictional disks")]
@@ -20,6 +26,22 @@ pub enum Command {
     Collide(collide_cmd::CollideArgs),
     /// One strain-controlled measurement at a single rate.
     Shear(shear_cmd::ShearArgs),
+    /// Run a protocol from a TOML configuration or an embedded preset.
+    Run(run_cmd::RunArgs),
+    /// List or print the embedded presets.
+    #[command(subcommand)]
+    Preset(run_cmd::PresetCommand),
+    /// Figures of run files: flow curves and hysteresis loops (PNG and SVG).
+    Plot(plot_cmd::PlotArgs),
+    /// The phenomenological model, eq. (1).
+    Model(model_cmd::ModelArgs),
+    /// Extract phi_c, phi_sigma, phi_eta and fit the model to run files.
+    Analyze(analyze_cmd::AnalyzeArgs),
+    /// Scenes for the LAMMPS cross-checks (reference/SCENES.md).
+    #[command(subcommand)]
+    Scene(scene_cmd::SceneCommand),
+    /// Compare the engine with the LAMMPS fixtures (exit 1 if a check fails).
+    Validate(validate_cmd::ValidateArgs),
     /// Engine throughput, the race against LAMMPS, scaling with N, speed against error.
     Bench(bench_cmd::BenchArgs),
 }
@@ -29,6 +51,13 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Collide(a) => collide_cmd::run(a),
         Command::Shear(a) => shear_cmd::run(a),
+        Command::Run(a) => run_cmd::run(a),
+        Command::Preset(c) => run_cmd::preset(c),
+        Command::Plot(a) => plot_cmd::run(a),
+        Command::Model(a) => model_cmd::run(a).map_err(crate::Error::Other),
+        Command::Analyze(a) => analyze_cmd::run(a).map_err(crate::Error::Other),
+        Command::Scene(c) => scene_cmd::run(c),
+        Command::Validate(a) => return validate_cmd::main(a),
         Command::Bench(a) => bench_cmd::run(a),
     };
     match result {
