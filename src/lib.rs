@@ -4,6 +4,7 @@
 //! See ARCHITECTURE.md for where each physical concern lives.
 
 pub mod analysis;
+pub mod bench;
 pub mod boundary;
 pub mod cli;
 pub mod checkpoint;

@@ -4,6 +4,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod analyze_cmd;
+pub mod bench_cmd;
 pub mod collide_cmd;
 pub mod model_cmd;
 pub mod plot_cmd;
@@ -44,6 +45,8 @@ pub enum Command {
     Scene(scene_cmd::SceneCommand),
     /// Compare the engine with the LAMMPS fixtures (exit 1 if a check fails).
     Validate(validate_cmd::ValidateArgs),
+    /// Engine throughput, the race against LAMMPS, scaling with N, speed against error.
+    Bench(bench_cmd::BenchArgs),
 }
 
 pub fn main() -> i32 {
@@ -59,6 +62,7 @@ pub fn main() -> i32 {
         Command::Analyze(a) => analyze_cmd::run(a).map_err(crate::Error::Other),
         Command::Scene(c) => scene_cmd::run(c),
         Command::Validate(a) => return validate_cmd::main(a),
+        Command::Bench(a) => bench_cmd::run(a),
     };
     match result {
         Ok(()) => 0,
