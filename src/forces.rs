@@ -18,8 +18,44 @@ pub enum Execution {
     Parallel,
 }
 
-/// Work items per rayon task: large enough that scheduling costs stay small.
+/// Work items per task in serial runs (sizes the scratch buffers).
 const CHUNK: usize = 2048;
+
+/// Length of the pieces a parallel pass is cut into: one piece per thread, so that each
+/// thread keeps working on the same particles (and their pairs, which are ordered by their
+/// first particle) from pass to pass and step to step, and the data stays in its core's
+/// cache. Results do not depend on it: every pair and particle is computed on its own.
+pub fn piece_len(len: usize) -> usize {
+    len.div_ceil(rayon::current_num_threads().max(1)).max(256)
+}
+
+/// Run `f(k, piece_k)` with piece k on pool thread k (rayon::broadcast), so that a thread
+/// handles the same piece in every pass; returns the results in piece order. Pieces beyond
+/// the thread count (none with [`piece_len`]) run on the calling thread.
+pub fn on_pinned_threads<T: Send, R: Send>(pieces: Vec<T>, f: impl Fn(usize, T) -> R + Sync) -> Vec<R> {
+    use std::sync::Mutex;
+    let count = pieces.len();
+    let slots: Vec<Mutex<Option<T>>> = pieces.into_iter().map(|p| Mutex::new(Some(p))).collect();
+    let results: Vec<Mutex<Option<R>>> = (0..count).map(|_| Mutex::new(None)).collect();
+    let run = |k: usize| {
+        let piece = slots[k].lock().map(|mut g| g.take()).ok().flatten();
+        if let Some(piece) = piece {
+            let r = f(k, piece);
+            if let Ok(mut g) = results[k].lock() {
+                *g = Some(r);
+            }
+        }
+    };
+    let threads = rayon::current_num_threads();
+    rayon::broadcast(|ctx| {
+        let mut k = ctx.index();
+        while k < count {
+            run(k);
+            k += threads;
+        }
+    });
+    results.into_iter().filter_map(|m| m.into_inner().ok().flatten()).collect()
+}
 
 /// Compute all pair forces and the per-particle force and torque sums.
 pub fn compute(
@@ -58,8 +94,12 @@ pub fn compute_pairs(
     let ly = b.ly;
     let vjump = b.shear_rate * b.ly;
     let frictionless = law.is_frictionless();
+    let piece = match exec {
+        Execution::Serial => CHUNK,
+        Execution::Parallel => piece_len(m),
+    };
     let work = &mut list.work;
-    work.resize(m);
+    work.resize(m, piece);
     let pair_chunk = |base: usize, outs: &mut [PairOutput], springs: &mut [[f64; 2]], w: &mut ChunkBuf| {
         let k = outs.len();
         let (li, lj) = (&li[base..base + k], &lj[base..base + k]);
@@ -128,17 +168,15 @@ pub fn compute_pairs(
     };
     match exec {
         Execution::Serial => out
-            .chunks_mut(CHUNK)
-            .zip(list.spring.chunks_mut(CHUNK))
+            .chunks_mut(piece)
+            .zip(list.spring.chunks_mut(piece))
             .zip(work.bufs.iter_mut())
             .enumerate()
-            .for_each(|(c, ((o, s), w))| pair_chunk(c * CHUNK, o, s, w)),
-        Execution::Parallel => out
-            .par_chunks_mut(CHUNK)
-            .zip(list.spring.par_chunks_mut(CHUNK))
-            .zip(work.bufs.par_iter_mut())
-            .enumerate()
-            .for_each(|(c, ((o, s), w))| pair_chunk(c * CHUNK, o, s, w)),
+            .for_each(|(c, ((o, s), w))| pair_chunk(c * piece, o, s, w)),
+        Execution::Parallel => {
+            let pieces: Vec<_> = out.chunks_mut(piece).zip(list.spring.chunks_mut(piece)).zip(work.bufs.iter_mut()).collect();
+            on_pinned_threads(pieces, |c, ((o, s), w)| pair_chunk(c * piece, o, s, w));
+        }
     }
 }
 
@@ -147,6 +185,7 @@ pub fn compute_pairs(
 #[derive(Clone, Debug, Default)]
 pub struct PairWork {
     bufs: Vec<ChunkBuf>,
+    piece: usize,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -171,12 +210,16 @@ pub struct ChunkBuf {
 
 impl PairWork {
     /// Enough buffers for m pairs.
-    pub fn resize(&mut self, m: usize) {
-        let want = m.div_ceil(CHUNK);
+    pub fn resize(&mut self, m: usize, piece: usize) {
+        let want = m.div_ceil(piece);
+        if self.piece != piece {
+            self.bufs.clear();
+            self.piece = piece;
+        }
         while self.bufs.len() < want {
-            let z = || vec![0.0; CHUNK];
+            let z = || vec![0.0; piece];
             self.bufs.push(ChunkBuf {
-                idx: vec![0; CHUNK],
+                idx: vec![0; piece],
                 dx: z(),
                 dy: z(),
                 dvx: z(),
@@ -191,13 +234,13 @@ impl PairWork {
                 fy: z(),
                 ti: z(),
                 tj: z(),
-                sliding: vec![false; CHUNK],
+                sliding: vec![false; piece],
             });
         }
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.bufs.len() * CHUNK * (4 + 14 * 8 + 1) + self.bufs.capacity() * std::mem::size_of::<ChunkBuf>()
+        self.bufs.len() * self.piece * (4 + 14 * 8 + 1) + self.bufs.capacity() * std::mem::size_of::<ChunkBuf>()
     }
 }
 
@@ -234,13 +277,14 @@ pub fn gather(p: &mut Particles, list: &PairList, pairs: &[PairOutput], exec: Ex
     };
     match exec {
         Execution::Serial => particle_chunk(0, &mut p.fx, &mut p.fy, &mut p.torque),
-        Execution::Parallel => p
-            .fx
-            .par_chunks_mut(CHUNK)
-            .zip(p.fy.par_chunks_mut(CHUNK))
-            .zip(p.torque.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, ((fx, fy), tq))| particle_chunk(c * CHUNK, fx, fy, tq)),
+        Execution::Parallel => {
+            let piece = piece_len(p.len());
+            p.fx.par_chunks_mut(piece)
+                .zip(p.fy.par_chunks_mut(piece))
+                .zip(p.torque.par_chunks_mut(piece))
+                .enumerate()
+                .for_each(|(c, ((fx, fy), tq))| particle_chunk(c * piece, fx, fy, tq))
+        }
     }
 }
 
@@ -277,17 +321,21 @@ pub fn gather_and_kick(p: &mut Particles, list: &PairList, pairs: &[PairOutput],
     };
     match exec {
         Execution::Serial => chunk(0, &mut p.fx, &mut p.fy, &mut p.torque, &mut p.vx, &mut p.vy, &mut p.omega),
-        Execution::Parallel => p
-            .fx
-            .par_chunks_mut(CHUNK)
-            .zip(p.fy.par_chunks_mut(CHUNK))
-            .zip(p.torque.par_chunks_mut(CHUNK))
-            .zip(p.vx.par_chunks_mut(CHUNK))
-            .zip(p.vy.par_chunks_mut(CHUNK))
-            .zip(p.omega.par_chunks_mut(CHUNK))
-            .enumerate()
-            .map(|(c, (((((fx, fy), tq), vx), vy), om))| chunk(c * CHUNK, fx, fy, tq, vx, vy, om))
-            .reduce(|| true, |a, b| a & b),
+        Execution::Parallel => {
+            let piece = piece_len(n);
+            let pieces: Vec<_> = p
+                .fx
+                .chunks_mut(piece)
+                .zip(p.fy.chunks_mut(piece))
+                .zip(p.torque.chunks_mut(piece))
+                .zip(p.vx.chunks_mut(piece))
+                .zip(p.vy.chunks_mut(piece))
+                .zip(p.omega.chunks_mut(piece))
+                .collect();
+            on_pinned_threads(pieces, |c, (((((fx, fy), tq), vx), vy), om)| chunk(c * piece, fx, fy, tq, vx, vy, om))
+                .into_iter()
+                .all(|ok| ok)
+        }
     }
 }
 

@@ -5,7 +5,6 @@
 
 use crate::forces::Execution;
 use crate::state::{Particles, Role};
-use rayon::prelude::*;
 
 /// v += dt/2 F/m, x += dt v, omega += dt/2 T/I.
 pub fn first_half(p: &mut Particles, dt: f64) {
@@ -41,7 +40,6 @@ pub fn second_half(p: &mut Particles, dt: f64) {
 }
 
 /// Particles per rayon task in the fused passes.
-const CHUNK: usize = 2048;
 
 /// [`first_half`] fused with the neighbour-list displacement measure: after the drift,
 /// returns max_k |u_k|^2 with u = r - r0 - dgamma y0 e_x (see [`crate::neighbours`]) over
@@ -93,16 +91,20 @@ pub fn first_half_tracking(
     };
     match exec {
         Execution::Serial => chunk(0, &mut p.x, &mut p.y, &mut p.vx, &mut p.vy, &mut p.omega),
-        Execution::Parallel => p
-            .x
-            .par_chunks_mut(CHUNK)
-            .zip(p.y.par_chunks_mut(CHUNK))
-            .zip(p.vx.par_chunks_mut(CHUNK))
-            .zip(p.vy.par_chunks_mut(CHUNK))
-            .zip(p.omega.par_chunks_mut(CHUNK))
-            .enumerate()
-            .map(|(c, ((((x, y), vx), vy), om))| chunk(c * CHUNK, x, y, vx, vy, om))
-            .reduce(|| 0.0, f64::max),
+        Execution::Parallel => {
+            let piece = crate::forces::piece_len(n);
+            let pieces: Vec<_> = p
+                .x
+                .chunks_mut(piece)
+                .zip(p.y.chunks_mut(piece))
+                .zip(p.vx.chunks_mut(piece))
+                .zip(p.vy.chunks_mut(piece))
+                .zip(p.omega.chunks_mut(piece))
+                .collect();
+            crate::forces::on_pinned_threads(pieces, |c, ((((x, y), vx), vy), om)| chunk(c * piece, x, y, vx, vy, om))
+                .into_iter()
+                .fold(0.0, f64::max)
+        }
     }
 }
 
