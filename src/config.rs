@@ -16,6 +16,9 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("quick", include_str!("../presets/quick.toml")),
     ("paper-fig1", include_str!("../presets/paper-fig1.toml")),
     ("paper-hysteresis", include_str!("../presets/paper-hysteresis.toml")),
+    ("paper-fig3", include_str!("../presets/paper-fig3.toml")),
+    ("paper-fig4", include_str!("../presets/paper-fig4.toml")),
+    ("quick-stress", include_str!("../presets/quick-stress.toml")),
 ];
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -31,6 +34,8 @@ pub struct RunConfig {
     #[serde(default)]
     pub integration: IntegrationConfig,
     pub strain: Option<StrainConfig>,
+    /// The stress-controlled protocol (kind = "stress"), see [`crate::protocol::stress`].
+    pub stress: Option<crate::protocol::stress::StressProtocol>,
     #[serde(default)]
     pub output: OutputConfig,
 }
@@ -40,6 +45,8 @@ pub struct RunConfig {
 pub enum RunKind {
     /// Strain-controlled sweeps under Lees-Edwards shear (flow curves, hysteresis).
     Strain,
+    /// Stress-controlled shear between rough walls (jamming time, phase diagram).
+    Stress,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -213,9 +220,15 @@ impl RunConfig {
             Error::InvalidArgument { value, allowed, .. } => Error::InvalidArgument { name: "integration.dt".into(), value, allowed },
             other => other,
         })?;
-        match (self.kind, &self.strain) {
-            (RunKind::Strain, None) => Err(Error::invalid("strain", "missing", "kind = \"strain\" needs a [strain] section")),
-            (RunKind::Strain, Some(s)) => s.validate(),
+        match self.kind {
+            RunKind::Strain => match &self.strain {
+                None => Err(Error::invalid("strain", "missing", "kind = \"strain\" needs a [strain] section")),
+                Some(s) => s.validate(),
+            },
+            RunKind::Stress => match &self.stress {
+                None => Err(Error::invalid("stress", "missing", "kind = \"stress\" needs a [stress] section")),
+                Some(s) => s.validate_for(self.system.n, &self.system.phi),
+            },
         }
     }
 }

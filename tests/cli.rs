@@ -69,3 +69,23 @@ fn bad_arguments_exit_2_with_the_argument_and_range_named() {
     assert_eq!(code, 2);
     assert!(err.contains("vn = -1"), "{err}");
 }
+
+#[test]
+fn run_takes_a_stress_configuration() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("s.toml");
+    std::fs::write(
+        &cfg,
+        "version = 1\nkind = \"stress\"\nseed = 2\n[system]\nn = 256\nphi = [0.79]\n[stress]\nsigma = [2e-3]\nstart_strain = 0.1\nt_run = 300.0\njam_window = 50.0\nprofile_interval = 50.0\nprofile_bins = 4\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let (code, stdout, err) = fricjam(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("phi,sigma,samples_done"), "{stdout}");
+    assert!(out.join("config.toml").exists() && out.join("summary.csv").exists());
+    // rerunning skips the finished point
+    let (code, _, err) = fricjam(&["run", "--resume", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("0 computed, 1 already finished"), "{err}");
+}

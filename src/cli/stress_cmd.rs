@@ -1,5 +1,5 @@
 //! `fricjam stress CONFIG --out DIR`: a stress-controlled sweep from a TOML file holding the
-//! system, the seed and a `[stress]` section (see presets/stress/*.toml, also available by
+//! system, the seed and a `[stress]` section (see the stress presets in presets/, also available by
 //! name with `--preset`), then its figures in DIR/figures. Resumable: rerun the same command
 //! and finished points are skipped; `--point K` or `--points K/M` run one point or a shard.
 
@@ -12,12 +12,24 @@ use clap::Args;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// Built-in presets (the files in presets/stress/).
-pub const PRESETS: [(&str, &str); 3] = [
-    ("paper-fig3", include_str!("../../presets/stress/paper-fig3.toml")),
-    ("paper-fig4", include_str!("../../presets/stress/paper-fig4.toml")),
-    ("quick-stress", include_str!("../../presets/stress/quick-stress.toml")),
-];
+/// The stress-controlled presets among the embedded ones (crate::config::PRESETS).
+pub const PRESET_NAMES: [&str; 3] = ["paper-fig3", "paper-fig4", "quick-stress"];
+
+/// A `fricjam run` configuration of kind "stress" as a stress config.
+pub fn from_run_config(cfg: &crate::config::RunConfig) -> Result<StressConfig> {
+    let stress = cfg
+        .stress
+        .clone()
+        .ok_or_else(|| Error::invalid("stress", "missing", "kind = \"stress\" needs a [stress] section"))?;
+    Ok(StressConfig {
+        seed: cfg.seed,
+        dt: cfg.integration.dt,
+        system: SystemSection { n: cfg.system.n, phi: cfg.system.phi.clone() },
+        contact: cfg.contact,
+        stress,
+        plot: PlotSection::default(),
+    })
+}
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -119,10 +131,10 @@ pub fn load(a: &StressArgs) -> Result<StressConfig> {
             StressConfig::parse(&text, &p.display().to_string())
         }
         (None, Some(name)) => {
-            let (_, text) = PRESETS.iter().find(|(n, _)| n == name).ok_or_else(|| {
-                Error::invalid("preset", name, format!("must be one of {}", PRESETS.map(|p| p.0).join(", ")))
-            })?;
-            StressConfig::parse(text, name)
+            if !PRESET_NAMES.contains(&name.as_str()) {
+                return Err(Error::invalid("preset", name, format!("must be one of {}", PRESET_NAMES.join(", "))));
+            }
+            from_run_config(&crate::config::RunConfig::load(name)?)
         }
         _ => Err(Error::invalid("config", "", "give either a CONFIG file or --preset NAME")),
     }
@@ -130,21 +142,26 @@ pub fn load(a: &StressArgs) -> Result<StressConfig> {
 
 pub fn run(a: StressArgs) -> Result<()> {
     let cfg = load(&a)?;
+    if a.list {
+        for s in stress::points(&cfg.system.phi, &cfg.stress, cfg.seed) {
+            println!("{:4}  {}", s.index, s.file_name());
+        }
+        return Ok(());
+    }
+    execute(&cfg, &a.out, selection(&a)?, a.summary_only, a.no_plots)
+}
+
+/// Run (or continue) the sweep of `cfg` into `out`, print the grid summary, draw the figures.
+pub fn execute(cfg: &StressConfig, out: &Path, selection: PointSelection, summary_only: bool, no_plots: bool) -> Result<()> {
     let p = &cfg.stress;
     p.validate_for(cfg.system.n, &cfg.system.phi)?;
     for w in p.warnings() {
         eprintln!("warning: {w}");
     }
     let toml_text = cfg.resolved_toml();
-    if a.list {
-        for s in stress::points(&cfg.system.phi, p, cfg.seed) {
-            println!("{:4}  {}", s.index, s.file_name());
-        }
-        return Ok(());
-    }
-    std::fs::create_dir_all(&a.out).map_err(|e| Error::data(a.out.display(), format!("cannot create: {e}")))?;
-    let (records, grid) = if a.summary_only {
-        stress::write_summary(cfg.system.n, &cfg.system.phi, &cfg.contact, cfg.dt, cfg.seed, p, &a.out, &toml_text)?
+    std::fs::create_dir_all(out).map_err(|e| Error::data(out.display(), format!("cannot create: {e}")))?;
+    let (records, grid) = if summary_only {
+        stress::write_summary(cfg.system.n, &cfg.system.phi, &cfg.contact, cfg.dt, cfg.seed, p, out, &toml_text)?
     } else {
         let r = stress::run_sweep(
             cfg.system.n,
@@ -153,9 +170,9 @@ pub fn run(a: StressArgs) -> Result<()> {
             cfg.dt,
             cfg.seed,
             p,
-            &a.out,
+            out,
             &toml_text,
-            selection(&a)?,
+            selection,
         )?;
         eprintln!(
             "{} points: {} computed, {} already finished; {} in the output",
@@ -173,8 +190,8 @@ pub fn run(a: StressArgs) -> Result<()> {
             c.phi, c.sigma, c.samples_done, c.jammed, c.tau_jam_mean, c.gamma_dot_flow_mean
         );
     }
-    if !a.no_plots && !records.is_empty() {
-        figures(&cfg, &a.out, &records, &grid)?;
+    if !no_plots && !records.is_empty() {
+        figures(cfg, out, &records, &grid)?;
     }
     Ok(())
 }
