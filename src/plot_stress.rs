@@ -9,16 +9,6 @@ use plotters::prelude::*;
 use std::path::Path;
 
 const SIZE: (u32, u32) = (900, 650);
-const PALETTE: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(23, 190, 207),
-];
 
 fn perr<E: std::fmt::Debug>(stem: &Path) -> impl Fn(E) -> Error + '_ {
     move |e| Error::Other(format!("cannot draw figure {}: {e:?}", stem.display()))
@@ -93,7 +83,7 @@ pub fn time_series(stem: &Path, title: &str, series: &[TimeSeries], threshold: f
             .draw()
             .map_err(perr(stem))?;
         for (k, s) in series.iter().enumerate() {
-            let c = PALETTE[k % PALETTE.len()];
+            let c = crate::plot::palette(k);
             chart
                 .draw_series(LineSeries::new(
                     s.t.iter().zip(&s.gamma_dot).map(|(&t, &g)| (t, g.abs().max(floor))),
@@ -313,7 +303,7 @@ pub fn flow_curve(stem: &Path, curves: &[FlowCurve], reference: Option<(&str, &[
                 .legend(|(x, y)| Cross::new((x + 10, y), 5, BLACK.stroke_width(2)));
         }
         for (k, c) in curves.iter().enumerate() {
-            let col = PALETTE[k % PALETTE.len()];
+            let col = crate::plot::palette(k);
             let pts: Vec<(f64, f64, f64)> = c.points.iter().filter(|p| ok(p.0) && ok(p.1)).cloned().collect();
             chart
                 .draw_series(pts.iter().map(|&(s, g, e)| {
