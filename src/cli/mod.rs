@@ -51,7 +51,13 @@ pub enum Command {
 
 pub fn main() -> i32 {
     let cli = Cli::parse();
-    let result = match cli.command {
+    // run the command on a rayon worker: the engine's parallel passes (rayon::broadcast) are
+    // then started from inside the pool, without a hand-off to another thread three times a step
+    rayon::scope(|_| dispatch(cli.command))
+}
+
+fn dispatch(command: Command) -> i32 {
+    let result = match command {
         Command::Collide(a) => collide_cmd::run(a),
         Command::Shear(a) => shear_cmd::run(a),
         Command::Stress(a) => stress_cmd::run(a),

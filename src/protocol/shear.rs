@@ -68,9 +68,10 @@ impl ShearRequest {
     }
 }
 
-/// Sample every this many steps, so the measuring window has about 2000 samples.
+/// Sample every this many steps, so the measuring window has about 400 samples: 20 blocks of
+/// 20 for the standard error, while the (serial) measurements stay a few per cent of the cost.
 fn sample_interval(measure_steps: u64) -> u64 {
-    (measure_steps / 2000).max(1)
+    (measure_steps / 400).max(1)
 }
 
 pub fn run(req: &ShearRequest) -> Result<ShearSummary> {
