@@ -183,7 +183,16 @@ pub fn contour_segments(x: &[f64], y: &[f64], z: &[f64], c: f64) -> Vec<[(f64, f
 /// Fig. 4: tau_jam / t_run over (phi, log10 sigma), bilinear between grid points, with
 /// contour lines at 0.1, 0.3, 0.5, 0.7, 0.9 t_run, the grid points marked, and a colour bar.
 /// `tau` is row-major [phi][sigma]; needs at least 2 phi and 2 sigma.
-pub fn tau_map(stem: &Path, phis: &[f64], sigmas: &[f64], tau: &[f64], t_run: f64) -> Result<()> {
+/// With `model`, the model's phase boundaries are drawn over the map: the jammed region
+/// (red) and the metastable region (blue) of [`crate::model::phase_diagram`].
+pub fn tau_map(
+    stem: &Path,
+    phis: &[f64],
+    sigmas: &[f64],
+    tau: &[f64],
+    t_run: f64,
+    model: Option<&[crate::model::phase_diagram::PhaseDiagramRow]>,
+) -> Result<()> {
     let (np, ns) = (phis.len(), sigmas.len());
     if np < 2 || ns < 2 || tau.len() != np * ns {
         return Err(Error::invalid("tau map", format!("{np} phi x {ns} sigma"), "needs at least 2 packing fractions and 2 stresses"));
@@ -236,6 +245,37 @@ pub fn tau_map(stem: &Path, phis: &[f64], sigmas: &[f64], tau: &[f64], t_run: f6
         chart
             .draw_series(phis.iter().flat_map(|&p| ls.iter().map(move |&s| Circle::new((p, s), 3, BLACK.filled()))))
             .map_err(perr(stem))?;
+        if let Some(rows) = model {
+            type Edge = fn(&crate::model::phase_diagram::PhaseDiagramRow) -> Option<f64>;
+            let edges: [(Edge, RGBColor, &str); 4] = [
+                (|r| r.jammed_lower, RED, "model: jammed"),
+                (|r| r.jammed_upper, RED, ""),
+                (|r| r.metastable_lower, BLUE, "model: metastable"),
+                (|r| r.metastable_upper, BLUE, ""),
+            ];
+            for (edge, col, label) in edges {
+                // one polyline per run of rows where the edge exists and lies in the map
+                let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+                for r in rows {
+                    match edge(r).filter(|s| *s > 0.0).map(|s| s.log10()).filter(|l| *l >= y0 && *l <= y1) {
+                        Some(l) => runs.last_mut().unwrap().push((r.phi, l)),
+                        None => runs.push(Vec::new()),
+                    }
+                }
+                for (k, run) in runs.into_iter().filter(|r| r.len() >= 2).enumerate() {
+                    let series = chart.draw_series(std::iter::once(PathElement::new(run, col.stroke_width(3)))).map_err(perr(stem))?;
+                    if k == 0 && !label.is_empty() {
+                        series.label(label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(3)));
+                    }
+                }
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(perr(stem))?;
+        }
         let mut cb = ChartBuilder::on(&bar)
             .margin_top(55)
             .margin_bottom(60)

@@ -88,4 +88,13 @@ fn run_takes_a_stress_configuration() {
     let (code, _, err) = fricjam(&["run", "--resume", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("0 computed, 1 already finished"), "{err}");
+    // `fricjam plot DIR` redraws the stress figures from the finished points
+    let figs = out.join("figures");
+    std::fs::remove_dir_all(&figs).ok();
+    let (code, _, err) = fricjam(&["plot", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(figs.join("fig3_timeseries_phi_0.7900.png").exists() && figs.join("fig6_flow_curve.png").exists(), "{err}");
+    // a model needs all four parameters
+    let (code, _, err) = fricjam(&["plot", out.to_str().unwrap(), "--model-a0", "100"]);
+    assert_eq!(code, 2, "{err}");
 }

@@ -1,7 +1,9 @@
 //! `fricjam plot RUN.h5 ... [--out DIR]`: figures of strain-controlled runs with plotters
 //! (PNG and SVG): the flow curves sigma(gamma_dot) on log-log axes, one curve per packing
 //! fraction (paper Fig. 1), and each run's hysteresis loop, both branches with error bars
-//! (Fig. 1 inset).
+//! (Fig. 1 inset). Given a stress-controlled run directory instead, it redraws that run's
+//! figures (Figs. 3, 4, 6) from the finished points, with a fitted model's phase diagram over
+//! Fig. 4 when `--model-a0 --model-c --model-phi-eta --model-phi-c` are given.
 
 use crate::plot::{palette, write_figure, Chart, Legend, Series, Style};
 use crate::protocol::strain::{read_flow_curves, RatePoint};
@@ -17,6 +19,27 @@ pub struct PlotArgs {
     /// Output folder for the figures (default: the first file's folder).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Model fit (b = b_c(phi_c)) drawn over the tau_jam map of a stress-controlled run.
+    #[arg(long, requires_all = ["model_c", "model_phi_eta", "model_phi_c"])]
+    pub model_a0: Option<f64>,
+    #[arg(long)]
+    pub model_c: Option<f64>,
+    #[arg(long)]
+    pub model_phi_eta: Option<f64>,
+    #[arg(long)]
+    pub model_phi_c: Option<f64>,
+}
+
+/// A stress-controlled run directory: redraw its figures from the finished points.
+fn plot_stress_run(a: &PlotArgs, dir: &std::path::Path, cfg: &crate::config::RunConfig) -> Result<()> {
+    let stress_cfg = super::stress_cmd::from_run_config(cfg)?;
+    let model = match (a.model_a0, a.model_c, a.model_phi_eta, a.model_phi_c) {
+        (Some(a0), Some(c), Some(pe), Some(pc)) => {
+            Some(crate::model::ModelParams::frictional(a0, c, pe, pc).map_err(|e| Error::Other(e.to_string()))?)
+        }
+        _ => None,
+    };
+    super::stress_cmd::execute_with_model(&stress_cfg, dir, crate::protocol::stress::PointSelection::All, true, false, model.as_ref())
 }
 
 fn points(pts: &[RatePoint]) -> (Vec<(f64, f64)>, Vec<f64>) {
@@ -25,6 +48,18 @@ fn points(pts: &[RatePoint]) -> (Vec<(f64, f64)>, Vec<f64>) {
 }
 
 pub fn run(a: PlotArgs) -> Result<()> {
+    if a.files.len() == 1 && a.files[0].is_dir() {
+        let dir = a.files[0].clone();
+        if !dir.join("config.toml").exists() {
+            return Err(Error::invalid("FILES", dir.display(), "a directory must be a run directory holding config.toml"));
+        }
+        let cfg = crate::config::RunConfig::load(&dir.join("config.toml").display().to_string())?;
+        if cfg.kind == crate::config::RunKind::Stress {
+            return plot_stress_run(&a, &dir, &cfg);
+        }
+        let files: Vec<PathBuf> = cfg.system.phi.iter().map(|&phi| crate::protocol::strain::result_path(&dir, phi)).filter(|p| p.exists()).collect();
+        return run(PlotArgs { files, out: a.out.clone().or(Some(dir)), ..a });
+    }
     let out = a.out.clone().unwrap_or_else(|| a.files[0].parent().map(|p| p.to_path_buf()).unwrap_or_default());
     let mut runs = Vec::new();
     for f in &a.files {

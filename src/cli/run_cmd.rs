@@ -130,8 +130,6 @@ pub fn run(a: RunArgs) -> Result<()> {
         RunKind::Stress => {
             // finished points are skipped, so a rerun (or --resume) continues the sweep
             let stress_cfg = super::stress_cmd::from_run_config(&cfg)?;
-            std::fs::create_dir_all(&dir).map_err(|e| Error::data(dir.display(), format!("cannot create run directory: {e}")))?;
-            crate::io::write_atomically(&dir.join("config.toml"), cfg.to_toml().as_bytes())?;
             eprintln!("fricjam run: stress-controlled, N = {}, output in {}", cfg.system.n, dir.display());
             super::stress_cmd::execute(&stress_cfg, &dir, crate::protocol::stress::PointSelection::All, false, false)?;
             println!("results: {}", dir.display());

@@ -15,6 +15,21 @@ use std::path::{Path, PathBuf};
 /// The stress-controlled presets among the embedded ones (crate::config::PRESETS).
 pub const PRESET_NAMES: [&str; 3] = ["paper-fig3", "paper-fig4", "quick-stress"];
 
+/// The stress config as a `fricjam run` configuration (what DIR/config.toml holds).
+pub fn to_run_config(cfg: &StressConfig) -> crate::config::RunConfig {
+    crate::config::RunConfig {
+        version: crate::config::CONFIG_VERSION,
+        kind: crate::config::RunKind::Stress,
+        seed: cfg.seed,
+        system: crate::config::SystemConfig { n: cfg.system.n, phi: cfg.system.phi.clone() },
+        contact: cfg.contact,
+        integration: crate::config::IntegrationConfig { dt: cfg.dt, ..Default::default() },
+        strain: None,
+        stress: Some(cfg.stress.clone()),
+        output: Default::default(),
+    }
+}
+
 /// A `fricjam run` configuration of kind "stress" as a stress config.
 pub fn from_run_config(cfg: &crate::config::RunConfig) -> Result<StressConfig> {
     let stress = cfg
@@ -153,6 +168,18 @@ pub fn run(a: StressArgs) -> Result<()> {
 
 /// Run (or continue) the sweep of `cfg` into `out`, print the grid summary, draw the figures.
 pub fn execute(cfg: &StressConfig, out: &Path, selection: PointSelection, summary_only: bool, no_plots: bool) -> Result<()> {
+    execute_with_model(cfg, out, selection, summary_only, no_plots, None)
+}
+
+/// [`execute`], drawing `model`'s phase diagram over Fig. 4 when given.
+pub fn execute_with_model(
+    cfg: &StressConfig,
+    out: &Path,
+    selection: PointSelection,
+    summary_only: bool,
+    no_plots: bool,
+    model: Option<&crate::model::ModelParams>,
+) -> Result<()> {
     let p = &cfg.stress;
     p.validate_for(cfg.system.n, &cfg.system.phi)?;
     for w in p.warnings() {
@@ -160,6 +187,8 @@ pub fn execute(cfg: &StressConfig, out: &Path, selection: PointSelection, summar
     }
     let toml_text = cfg.resolved_toml();
     std::fs::create_dir_all(out).map_err(|e| Error::data(out.display(), format!("cannot create: {e}")))?;
+    // the run directory names its configuration (for `fricjam run --resume` and `fricjam plot DIR`)
+    crate::io::write_atomically(&out.join("config.toml"), to_run_config(cfg).to_toml().as_bytes())?;
     let (records, grid) = if summary_only {
         stress::write_summary(cfg.system.n, &cfg.system.phi, &cfg.contact, cfg.dt, cfg.seed, p, out, &toml_text)?
     } else {
@@ -191,13 +220,20 @@ pub fn execute(cfg: &StressConfig, out: &Path, selection: PointSelection, summar
         );
     }
     if !no_plots && !records.is_empty() {
-        figures(cfg, out, &records, &grid)?;
+        figures(cfg, out, &records, &grid, model)?;
     }
     Ok(())
 }
 
 /// Fig. 3 per phi (sample 0, all sigma), Fig. 4 (if the grid allows), Fig. 6.
-pub fn figures(cfg: &StressConfig, out: &Path, records: &[stress::PointRecord], grid: &[stress::GridCell]) -> Result<()> {
+/// `model`: a fitted model whose phase diagram is drawn over Fig. 4.
+pub fn figures(
+    cfg: &StressConfig,
+    out: &Path,
+    records: &[stress::PointRecord],
+    grid: &[stress::GridCell],
+    model: Option<&crate::model::ModelParams>,
+) -> Result<()> {
     let p = &cfg.stress;
     let dir = out.join("figures");
     let specs = stress::points(&cfg.system.phi, p, cfg.seed);
@@ -240,7 +276,12 @@ pub fn figures(cfg: &StressConfig, out: &Path, records: &[stress::PointRecord], 
             .collect();
         if sig.iter().all(|&s| s > 0.0) {
             let stem = dir.join("fig4_tau_jam");
-            plot_stress::tau_map(&stem, &phis, &sig, &tau, p.t_run)?;
+            let rows = model.map(|m| {
+                let (a, b) = (phis[0], phis[phis.len() - 1]);
+                let grid: Vec<f64> = (0..=200).map(|k| a + (b - a) * k as f64 / 200.0).collect();
+                crate::model::phase_diagram::phase_diagram(m, &grid)
+            });
+            plot_stress::tau_map(&stem, &phis, &sig, &tau, p.t_run, rows.as_deref())?;
             eprintln!("wrote {}.png/.svg", stem.display());
         }
     }
