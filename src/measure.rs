@@ -90,6 +90,8 @@ pub fn stress(sim: &Simulation) -> Stress {
 /// One touching pair as seen by measurements.
 #[derive(Clone, Copy, Debug)]
 pub struct Contact {
+    /// Index of the pair in the pair list (its spring is `sim.list.spring[pair]`).
+    pub pair: usize,
     pub i: usize,
     pub j: usize,
     pub dx: f64,
@@ -111,6 +113,7 @@ pub fn for_each_contact(sim: &Simulation, mut f: impl FnMut(&Contact)) {
         let (i, j) = (list.i[k] as usize, list.j[k] as usize);
         let (sx, sy) = b.shift(list.image(k));
         f(&Contact {
+            pair: k,
             i,
             j,
             dx: p.x[i] - p.x[j] - sx,
@@ -189,17 +192,10 @@ pub fn energies(sim: &Simulation) -> Energies {
         e.translational_peculiar += 0.5 * m * (vx * vx + p.vy[k] * p.vy[k]);
         e.rotational += 0.5 * p.inertia(k) * p.omega[k] * p.omega[k];
     }
-    let list = &sim.list;
-    for (k, o) in sim.pair_forces.iter().enumerate() {
-        if !o.touching {
-            continue;
-        }
-        let (i, j) = (list.i[k] as usize, list.j[k] as usize);
-        let (sx, sy) = b.shift(list.image(k));
-        let (dx, dy) = (p.x[i] - p.x[j] - sx, p.y[i] - p.y[j] - sy);
-        let overlap = p.radius[i] + p.radius[j] - (dx * dx + dy * dy).sqrt();
-        e.elastic += crate::contact::elastic_energy(&sim.law, overlap, list.spring[k]);
-    }
+    for_each_contact(sim, |c| {
+        let overlap = p.radius[c.i] + p.radius[c.j] - (c.dx * c.dx + c.dy * c.dy).sqrt();
+        e.elastic += crate::contact::elastic_energy(&sim.law, overlap, sim.list.spring[c.pair]);
+    });
     e.temperature = 2.0 * e.translational_peculiar / (2.0 * n_bulk.max(1) as f64);
     e
 }
