@@ -42,6 +42,22 @@ pub fn write_h5_atomically(path: &Path, fill: impl FnOnce(&hdf5::Group) -> Resul
     std::fs::rename(&tmp, path).map_err(|e| Error::data(path.display(), format!("cannot rename into place: {e}")))
 }
 
+/// Open an HDF5 file for reading; a file locked by another process (HDF5 returns EAGAIN) is
+/// retried for up to 10 s, since outputs are only ever replaced by rename.
+pub fn open_h5(path: &Path) -> Result<hdf5::File> {
+    let mut tries = 0;
+    loop {
+        match hdf5::File::open(path) {
+            Ok(f) => return Ok(f),
+            Err(e) if tries < 100 && e.to_string().contains("unable to lock file") => {
+                tries += 1;
+                std::thread::sleep(std::time::Duration::from_millis(100));
+            }
+            Err(e) => return Err(Error::data(path.display(), format!("cannot open: {e}"))),
+        }
+    }
+}
+
 pub fn h5err(context: &str) -> impl Fn(hdf5::Error) -> Error + '_ {
     move |e| Error::Other(format!("HDF5 ({context}): {e}"))
 }

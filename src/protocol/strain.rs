@@ -390,7 +390,7 @@ pub fn write_summary_csv(cfg: &RunConfig, dir: &Path) -> Result<()> {
 
 /// Both branches of a result file (missing branches are empty).
 pub fn read_flow_curves(path: &Path) -> Result<Vec<(String, Vec<RatePoint>)>> {
-    let file = hdf5::File::open(path).map_err(|e| Error::data(path.display(), format!("cannot open: {e}")))?;
+    let file = io::open_h5(path)?;
     let mut out = Vec::new();
     for branch in ["down", "up"] {
         let Ok(g) = file.group(&format!("flow_curve/{branch}")) else {
@@ -489,7 +489,7 @@ struct PointJson {
 
 /// Read a checkpoint written by [`write_checkpoint`].
 pub fn read_checkpoint(path: &Path) -> Result<SweepState> {
-    let file = hdf5::File::open(path).map_err(|e| Error::data(path.display(), format!("cannot open checkpoint: {e}")))?;
+    let file = io::open_h5(path)?;
     let root: &hdf5::Group = &file;
     let u = |name: &str| {
         root.attr(name)
