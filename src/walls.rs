@@ -162,15 +162,21 @@ impl WallSystem {
         let mut boundary = LeesEdwards::new(lx, ly, 0.0);
         boundary.periodic_y = false;
         let sim = Simulation::new(particles, boundary, law, dt, skin)?;
+        Ok(Self::assemble(sim, geometry, sigma, top_velocity))
+    }
+
+    /// The wall system around a simulation whose forces are evaluated: the top wall moving at
+    /// `top_velocity`, not yet displaced, with the bulk's force on it measured.
+    fn assemble(sim: Simulation, geometry: WallGeometry, sigma: f64, top_velocity: f64) -> Self {
         let wall_force = top_wall_force(&sim);
-        Ok(WallSystem {
+        WallSystem {
             sim,
             geometry,
             sigma,
             velocity: top_velocity,
             displacement: 0.0,
             wall_force,
-        })
+        }
     }
 
     /// Freeze walls into a Lees-Edwards-sheared packing (see the module header): disks with
@@ -219,15 +225,7 @@ impl WallSystem {
         // image codes across y are no longer valid: rebuild now (springs carry over by id)
         sim.list.rebuild(&mut sim.particles, &mut sim.boundary);
         sim.compute_forces(false);
-        let wall_force = top_wall_force(&sim);
-        Ok(WallSystem {
-            sim,
-            geometry,
-            sigma,
-            velocity: top_velocity,
-            displacement: 0.0,
-            wall_force,
-        })
+        Ok(Self::assemble(sim, geometry, sigma, top_velocity))
     }
 
     /// gamma_dot = V / h.
