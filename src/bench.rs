@@ -106,9 +106,13 @@ pub fn run_engine(sim: &mut Simulation, steps: u64) -> Result<EngineRun> {
     let mut sigma = Vec::with_capacity((steps / SAMPLE_EVERY) as usize + 1);
     let cpu0 = process_cpu_s();
     let t = Instant::now();
-    for k in 1..=steps {
-        sim.step()?;
-        if k % SAMPLE_EVERY == 0 {
+    let mut done = 0;
+    while done < steps {
+        // run to the next sample (or the end) in one parallel region
+        let chunk = (SAMPLE_EVERY - done % SAMPLE_EVERY).min(steps - done);
+        sim.run(chunk)?;
+        done += chunk;
+        if done % SAMPLE_EVERY == 0 {
             sigma.push(measure::stress(sim).shear());
         }
     }

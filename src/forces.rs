@@ -1,342 +1,619 @@
-//! The force loop: one pass over the pair list calls the contact kernel and writes per-pair
-//! results, a second pass gathers them per particle in a fixed order.
+//! The force loop: one pass over the pair list calls the contact kernel and adds each pair's
+//! force and torques onto its two particles in pair order; a second pass finishes the sums of
+//! the few particles whose pairs belong to more than one thread, and kicks.
 //!
-//! Both passes write only to their own slot (a pair, a particle), so the parallel run is
-//! bit-identical to the serial one for any thread count: no atomics, no reduction whose
-//! order depends on scheduling.
+//! The sum of a particle's pair forces is always taken in the order of the pairs (the
+//! incidence order of [`PairList`]): pairs are listed with i < j and sorted by i, so a serial
+//! scatter in pair order adds them in exactly that order. In a parallel region
+//! ([`crate::team`]) thread t owns the particles [a_t, a_t+1) and the pairs whose i lies
+//! there; a particle that is the j of another thread's pair (a "halo" particle, along the
+//! piece boundaries) gets each of its contributions in its own slot instead, and its owner
+//! sums them in pair order after a barrier. So the result is bit-identical for any thread
+//! count, with no reduction whose order depends on scheduling.
+//!
+//! Non-touching pairs add +0 or -0, which leaves a running sum that starts at +0 unchanged
+//! (such a sum is never -0), so adding them costs no bit; they are added anyway (no
+//! unpredictable branch, and each halo slot is written every step).
+//!
+//! Layout for speed: the pair pass reads one 64-byte [`Kinematics`] record per particle (one
+//! cache line instead of six arrays), works in stack blocks of [`BLOCK`] pairs (geometry,
+//! then a straight-line kernel over the block that vectorises, then the scatter), and leaves
+//! the rare Coulomb rescale (three divisions and a square root) to an exact scalar pass over
+//! the few pairs that may slide. Per-pair results ([`PairOutput`]) are recorded only when
+//! asked (the last step of a run, before measurements).
 
 use crate::boundary::LeesEdwards;
 use crate::contact::{self, ContactLaw, PairInput, PairOutput};
 use crate::neighbours::PairList;
 use crate::state::{Particles, Role};
-use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Serial or rayon-parallel execution of the same code.
+/// Serial or multi-threaded execution of the same code ([`crate::team`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Execution {
     Serial,
     Parallel,
 }
 
-/// Work items per task in serial runs (sizes the scratch buffers).
-const CHUNK: usize = 2048;
-
-/// Length of the pieces a parallel pass is cut into: one piece per thread, so that each
-/// thread keeps working on the same particles (and their pairs, which are ordered by their
-/// first particle) from pass to pass and step to step, and the data stays in its core's
-/// cache. Results do not depend on it: every pair and particle is computed on its own.
-pub fn piece_len(len: usize) -> usize {
-    len.div_ceil(rayon::current_num_threads().max(1)).max(256)
-}
-
-/// Run `f(k, piece_k)` with piece k on pool thread k (rayon::broadcast), so that a thread
-/// handles the same piece in every pass; returns the results in piece order. Pieces beyond
-/// the thread count (none with [`piece_len`]) run on the calling thread.
-pub fn on_pinned_threads<T: Send, R: Send>(pieces: Vec<T>, f: impl Fn(usize, T) -> R + Sync) -> Vec<R> {
-    use std::sync::Mutex;
-    let count = pieces.len();
-    let slots: Vec<Mutex<Option<T>>> = pieces.into_iter().map(|p| Mutex::new(Some(p))).collect();
-    let results: Vec<Mutex<Option<R>>> = (0..count).map(|_| Mutex::new(None)).collect();
-    let run = |k: usize| {
-        let piece = slots[k].lock().map(|mut g| g.take()).ok().flatten();
-        if let Some(piece) = piece {
-            let r = f(k, piece);
-            if let Ok(mut g) = results[k].lock() {
-                *g = Some(r);
-            }
-        }
-    };
-    let threads = rayon::current_num_threads();
-    rayon::broadcast(|ctx| {
-        let mut k = ctx.index();
-        while k < count {
-            run(k);
-            k += threads;
-        }
-    });
-    results.into_iter().filter_map(|m| m.into_inner().ok().flatten()).collect()
-}
-
-/// Compute all pair forces and the per-particle force and torque sums.
-pub fn compute(
-    p: &mut Particles,
-    b: &LeesEdwards,
-    list: &mut PairList,
-    law: &ContactLaw,
-    dt: f64,
-    advance_history: bool,
-    out: &mut Vec<PairOutput>,
-    exec: Execution,
-) {
-    compute_pairs(p, b, list, law, dt, advance_history, out, exec);
-    gather(p, list, out, exec);
-}
-
-/// Pass 1: the contact kernel on every listed pair, results into `out` (one per pair).
-pub fn compute_pairs(
-    p: &Particles,
-    b: &LeesEdwards,
-    list: &mut PairList,
-    law: &ContactLaw,
-    dt: f64,
-    advance_history: bool,
-    out: &mut Vec<PairOutput>,
-    exec: Execution,
-) {
-    let m = list.len();
-    out.resize(m, PairOutput::default());
-    let n = p.len();
-    // equal lengths up front: one bounds check per particle index covers all six arrays
-    let (x, y, vx, vy, om, rad) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n], &p.omega[..n], &p.radius[..n]);
-    let (li, lj, imx, imy) = (&list.i[..m], &list.j[..m], &list.image_x[..m], &list.image_y[..m]);
-    let lx = b.lx;
-    let off = b.offset;
-    let ly = b.ly;
-    let vjump = b.shear_rate * b.ly;
-    let frictionless = law.is_frictionless();
-    let piece = match exec {
-        Execution::Serial => CHUNK,
-        Execution::Parallel => piece_len(m),
-    };
-    let work = &mut list.work;
-    work.resize(m, piece);
-    let pair_chunk = |base: usize, outs: &mut [PairOutput], springs: &mut [[f64; 2]], w: &mut ChunkBuf| {
-        let k = outs.len();
-        let (li, lj) = (&li[base..base + k], &lj[base..base + k]);
-        let (imx, imy) = (&imx[base..base + k], &imy[base..base + k]);
-        let springs = &mut springs[..k];
-        if frictionless {
-            for q in 0..k {
-                let (a, c) = (li[q] as usize, lj[q] as usize);
-                let input = PairInput {
-                    dx: x[a] - x[c] - (imx[q] * lx + imy[q] * off),
-                    dy: y[a] - y[c] - imy[q] * ly,
-                    dvx: vx[a] - vx[c] - imy[q] * vjump,
-                    dvy: vy[a] - vy[c],
-                    omega_i: om[a],
-                    omega_j: om[c],
-                    radius_i: rad[a],
-                    radius_j: rad[c],
-                };
-                outs[q] = contact::frictionless(law, &input);
-            }
-            return;
-        }
-        // 1: geometry of every pair; the touching ones packed into the work arrays
-        // (branch-free compaction), the others get a zero result and spring
-        let ChunkBuf { idx, dx: bx, dy: by, dvx: bvx, dvy: bvy, wi, wj, ri, rj, s0, s1, fx, fy, ti, tj, sliding } = w;
-        let (idx, bx, by, bvx, bvy) = (&mut idx[..k], &mut bx[..k], &mut by[..k], &mut bvx[..k], &mut bvy[..k]);
-        let (wi, wj, ri, rj, s0, s1) = (&mut wi[..k], &mut wj[..k], &mut ri[..k], &mut rj[..k], &mut s0[..k], &mut s1[..k]);
-        let mut t = 0usize;
-        for q in 0..k {
-            let (a, c) = (li[q] as usize, lj[q] as usize);
-            let dx = x[a] - x[c] - (imx[q] * lx + imy[q] * off);
-            let dy = y[a] - y[c] - imy[q] * ly;
-            let radsum = rad[a] + rad[c];
-            let touching = !(dx * dx + dy * dy >= radsum * radsum);
-            idx[t] = q as u32;
-            bx[t] = dx;
-            by[t] = dy;
-            bvx[t] = vx[a] - vx[c] - imy[q] * vjump;
-            bvy[t] = vy[a] - vy[c];
-            wi[t] = om[a];
-            wj[t] = om[c];
-            ri[t] = rad[a];
-            rj[t] = rad[c];
-            s0[t] = springs[q][0];
-            s1[t] = springs[q][1];
-            springs[q] = [0.0, 0.0];
-            outs[q] = PairOutput::default();
-            t += touching as usize;
-        }
-        // 2: the contact law on the packed touching pairs, straight-line code
-        let (bx, by, bvx, bvy, wi, wj, ri, rj) = (&bx[..t], &by[..t], &bvx[..t], &bvy[..t], &wi[..t], &wj[..t], &ri[..t], &rj[..t]);
-        let packed = contact::Packed { dx: bx, dy: by, dvx: bvx, dvy: bvy, omega_i: wi, omega_j: wj, radius_i: ri, radius_j: rj };
-        let (s0, s1) = (&mut s0[..t], &mut s1[..t]);
-        let res = contact::PackedOut { fx: &mut fx[..t], fy: &mut fy[..t], torque_i: &mut ti[..t], torque_j: &mut tj[..t], sliding: &mut sliding[..t] };
-        if advance_history {
-            contact::frictional_packed::<true>(law, &packed, s0, s1, dt, res);
-        } else {
-            contact::frictional_packed::<false>(law, &packed, s0, s1, dt, res);
-        }
-        // 3: results back to their pairs
-        for u in 0..t {
-            let q = idx[u] as usize;
-            outs[q] = PairOutput { fx: fx[u], fy: fy[u], torque_i: ti[u], torque_j: tj[u], touching: true, sliding: sliding[u] };
-            springs[q] = [s0[u], s1[u]];
-        }
-    };
-    match exec {
-        Execution::Serial => out
-            .chunks_mut(piece)
-            .zip(list.spring.chunks_mut(piece))
-            .zip(work.bufs.iter_mut())
-            .enumerate()
-            .for_each(|(c, ((o, s), w))| pair_chunk(c * piece, o, s, w)),
-        Execution::Parallel => {
-            let pieces: Vec<_> = out.chunks_mut(piece).zip(list.spring.chunks_mut(piece)).zip(work.bufs.iter_mut()).collect();
-            on_pinned_threads(pieces, |c, ((o, s), w)| pair_chunk(c * piece, o, s, w));
+impl Execution {
+    /// Threads a step uses: 1, or the rayon pool's size (`--threads`, `RAYON_NUM_THREADS`).
+    pub fn threads(self) -> usize {
+        match self {
+            Execution::Serial => 1,
+            Execution::Parallel => rayon::current_num_threads().max(1),
         }
     }
 }
 
-/// Scratch arrays of the pair pass (the packed touching pairs), kept between steps so the
-/// step loop does not allocate: one CHUNK-long buffer per rayon task.
-#[derive(Clone, Debug, Default)]
-pub struct PairWork {
-    bufs: Vec<ChunkBuf>,
-    piece: usize,
+/// An f64 that several threads may write and read in a parallel region (each slot by one
+/// writer between two barriers). Relaxed atomic loads and stores are plain moves on x86 and
+/// ARM; the barriers order them.
+#[derive(Debug, Default)]
+#[repr(transparent)]
+pub struct SharedF64(AtomicU64);
+
+impl SharedF64 {
+    #[inline(always)]
+    pub fn get(&self) -> f64 {
+        f64::from_bits(self.0.load(Ordering::Relaxed))
+    }
+    #[inline(always)]
+    pub fn set(&self, v: f64) {
+        self.0.store(v.to_bits(), Ordering::Relaxed)
+    }
 }
 
+impl Clone for SharedF64 {
+    fn clone(&self) -> Self {
+        SharedF64(AtomicU64::new(self.0.load(Ordering::Relaxed)))
+    }
+}
+
+/// One particle's state as the pair pass reads it, in one cache line: written by the particle's
+/// owner after the drift, read by every pair.
 #[derive(Clone, Debug, Default)]
-pub struct ChunkBuf {
-    idx: Vec<u32>,
-    dx: Vec<f64>,
-    dy: Vec<f64>,
-    dvx: Vec<f64>,
-    dvy: Vec<f64>,
-    wi: Vec<f64>,
-    wj: Vec<f64>,
-    ri: Vec<f64>,
-    rj: Vec<f64>,
-    s0: Vec<f64>,
-    s1: Vec<f64>,
-    fx: Vec<f64>,
-    fy: Vec<f64>,
-    ti: Vec<f64>,
-    tj: Vec<f64>,
-    sliding: Vec<bool>,
+#[repr(C, align(64))]
+pub struct Kinematics {
+    pub x: SharedF64,
+    pub y: SharedF64,
+    pub vx: SharedF64,
+    pub vy: SharedF64,
+    pub omega: SharedF64,
+    pub radius: SharedF64,
+}
+
+impl Kinematics {
+    #[inline(always)]
+    pub fn store(&self, x: f64, y: f64, vx: f64, vy: f64, omega: f64, radius: f64) {
+        self.x.set(x);
+        self.y.set(y);
+        self.vx.set(vx);
+        self.vy.set(vy);
+        self.omega.set(omega);
+        self.radius.set(radius);
+    }
+}
+
+/// Scratch of the force passes, kept between steps so that the step loop does not allocate:
+/// the kinematics records (one per particle) and, for a parallel region, the halo targets.
+#[derive(Clone, Debug, Default)]
+pub struct PairWork {
+    pub kin: Vec<Kinematics>,
+    pub targets: Targets,
 }
 
 impl PairWork {
-    /// Enough buffers for m pairs.
-    pub fn resize(&mut self, m: usize, piece: usize) {
-        let want = m.div_ceil(piece);
-        if self.piece != piece {
-            self.bufs.clear();
-            self.piece = piece;
-        }
-        while self.bufs.len() < want {
-            let z = || vec![0.0; piece];
-            self.bufs.push(ChunkBuf {
-                idx: vec![0; piece],
-                dx: z(),
-                dy: z(),
-                dvx: z(),
-                dvy: z(),
-                wi: z(),
-                wj: z(),
-                ri: z(),
-                rj: z(),
-                s0: z(),
-                s1: z(),
-                fx: z(),
-                fy: z(),
-                ti: z(),
-                tj: z(),
-                sliding: vec![false; piece],
-            });
-        }
+    /// Size the kinematics records for n particles.
+    pub fn resize(&mut self, n: usize) {
+        self.kin.resize_with(n, Kinematics::default);
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.bufs.len() * self.piece * (4 + 14 * 8 + 1) + self.bufs.capacity() * std::mem::size_of::<ChunkBuf>()
+        self.kin.capacity() * std::mem::size_of::<Kinematics>() + self.targets.heap_bytes()
     }
 }
 
-/// The sums of particle a's pair results, in incidence (pair) order: force on i is +F, on j
-/// -F. Branch-free: the side bit flips the sign bit (x + (-f) is x - f exactly in IEEE) and
-/// picks the torque slot.
+/// Marks a target code that is a halo slot rather than a particle.
+pub const SLOT: u32 = 1 << 31;
+
+/// Where each pair's two contributions go when the pairs are cut among threads: per pair,
+/// for side i and side j, either a particle's index within its owner's piece or `SLOT | s`,
+/// the halo slot s (three [`SharedF64`], force x, force y, torque, sign applied). A halo
+/// particle's slots are consecutive, in pair order, from `halo_start[a]`.
+#[derive(Clone, Debug, Default)]
+pub struct Targets {
+    pub code: Vec<[u32; 2]>,
+    pub halo_start: Vec<u32>,
+    pub slots: Vec<SharedF64>,
+    /// (list build, particle piece length, particles, pairs) these were made for.
+    key: (u64, usize, usize, usize),
+}
+
+impl Targets {
+    /// The targets for `list` with particle pieces of `piece` particles (reused if the list
+    /// and the cut have not changed).
+    pub fn prepare(&mut self, list: &PairList, n: usize, piece: usize) {
+        let m = list.len();
+        let key = (list.builds, piece, n, m);
+        if self.key == key && self.code.len() == m {
+            return;
+        }
+        let owner = |a: u32| a as usize / piece;
+        let mut halo = vec![false; n];
+        for q in 0..m {
+            if owner(list.i[q]) != owner(list.j[q]) {
+                halo[list.j[q] as usize] = true;
+            }
+        }
+        let deg = |a: usize| list.incidence_start[a + 1] - list.incidence_start[a];
+        self.halo_start.clear();
+        self.halo_start.push(0);
+        for a in 0..n {
+            let last = self.halo_start[a];
+            self.halo_start.push(last + if halo[a] { deg(a) } else { 0 });
+        }
+        let mut fill: Vec<u32> = self.halo_start[..n].to_vec();
+        self.code.clear();
+        let mut target = |a: u32| {
+            let a = a as usize;
+            if halo[a] {
+                fill[a] += 1;
+                SLOT | (fill[a] - 1)
+            } else {
+                (a - owner(a as u32) * piece) as u32
+            }
+        };
+        for q in 0..m {
+            let ti = target(list.i[q]);
+            let tj = target(list.j[q]);
+            self.code.push([ti, tj]);
+        }
+        let slots = 3 * self.halo_start[n] as usize;
+        self.slots.resize_with(slots, SharedF64::default);
+        self.key = key;
+    }
+
+    pub fn heap_bytes(&self) -> usize {
+        self.code.capacity() * 8 + self.halo_start.capacity() * 4 + self.slots.capacity() * 8
+    }
+}
+
+/// Copy particles [base, base + len) into their kinematics records.
+pub fn fill_kinematics(p: &Particles, kin: &[Kinematics], base: usize, len: usize) {
+    let r = base..base + len;
+    let (x, y, vx, vy, om, rad) = (&p.x[r.clone()], &p.y[r.clone()], &p.vx[r.clone()], &p.vy[r.clone()], &p.omega[r.clone()], &p.radius[r.clone()]);
+    for (q, k) in kin[r].iter().enumerate() {
+        k.store(x[q], y[q], vx[q], vy[q], om[q], rad[q]);
+    }
+}
+
+/// What the pair pass reads besides the kinematics: the list's pair arrays and the box.
+pub struct PairContext<'a> {
+    pub i: &'a [u32],
+    pub j: &'a [u32],
+    pub image_x: &'a [f64],
+    pub image_y: &'a [f64],
+    pub lx: f64,
+    pub ly: f64,
+    pub offset: f64,
+    /// Velocity jump across the y boundary, gamma_dot L_y.
+    pub vjump: f64,
+    pub law: ContactLaw,
+    pub dt: f64,
+    pub advance_history: bool,
+}
+
+impl<'a> PairContext<'a> {
+    pub fn new(list: &'a PairList, b: &LeesEdwards, law: &ContactLaw, dt: f64, advance_history: bool) -> Self {
+        PairContext {
+            i: &list.i,
+            j: &list.j,
+            image_x: &list.image_x,
+            image_y: &list.image_y,
+            lx: b.lx,
+            ly: b.ly,
+            offset: b.offset,
+            vjump: b.shear_rate * b.ly,
+            law: *law,
+            dt,
+            advance_history,
+        }
+    }
+}
+
+/// Pairs per stack block of the pair pass: small enough that the block's arrays stay in L1.
+pub const BLOCK: usize = 64;
+
+/// Stack arrays of one block: the pairs' inputs and results.
+struct Block {
+    dx: [f64; BLOCK],
+    dy: [f64; BLOCK],
+    dvx: [f64; BLOCK],
+    dvy: [f64; BLOCK],
+    wi: [f64; BLOCK],
+    wj: [f64; BLOCK],
+    ri: [f64; BLOCK],
+    rj: [f64; BLOCK],
+    s0: [f64; BLOCK],
+    s1: [f64; BLOCK],
+    n0: [f64; BLOCK],
+    n1: [f64; BLOCK],
+    fx: [f64; BLOCK],
+    fy: [f64; BLOCK],
+    ti: [f64; BLOCK],
+    tj: [f64; BLOCK],
+    touching: [bool; BLOCK],
+    check: [bool; BLOCK],
+}
+
+impl Block {
+    fn new() -> Self {
+        let z = [0.0; BLOCK];
+        Block { dx: z, dy: z, dvx: z, dvy: z, wi: z, wj: z, ri: z, rj: z, s0: z, s1: z, n0: z, n1: z, fx: z, fy: z, ti: z, tj: z, touching: [false; BLOCK], check: [false; BLOCK] }
+    }
+}
+
+/// Where a pair pass adds its results: the force and torque arrays of the particles
+/// [base, base + len) (the calling thread's piece), and the halo slots.
+pub struct Accumulator<'a> {
+    pub base: usize,
+    pub fx: &'a mut [f64],
+    pub fy: &'a mut [f64],
+    pub torque: &'a mut [f64],
+    /// Per pair of the pass, the target codes of [`Targets`]; empty when all pairs are the
+    /// caller's (one thread): then the targets are i - base and j - base.
+    pub code: &'a [[u32; 2]],
+    pub slots: &'a [SharedF64],
+}
+
+impl Accumulator<'_> {
+    #[inline(always)]
+    fn add(&mut self, target: u32, fx: f64, fy: f64, torque: f64) {
+        if target & SLOT == 0 {
+            let t = target as usize;
+            self.fx[t] += fx;
+            self.fy[t] += fy;
+            self.torque[t] += torque;
+        } else {
+            let s = 3 * (target & !SLOT) as usize;
+            let s = &self.slots[s..s + 3];
+            s[0].set(fx);
+            s[1].set(fy);
+            s[2].set(torque);
+        }
+    }
+
+    /// Add pair q's force (fx, fy) on i and its torques: +F and t_i onto i, -F and t_j onto j.
+    #[inline(always)]
+    fn add_pair(&mut self, q: usize, i: u32, j: u32, o: &PairOutput) {
+        let [ti, tj] = if self.code.is_empty() { [i - self.base as u32, j - self.base as u32] } else { self.code[q] };
+        self.add(ti, o.fx, o.fy, o.torque_i);
+        self.add(tj, -o.fx, -o.fy, o.torque_j);
+    }
+}
+
+/// The pair pass over pairs `range` (all with i in the accumulator's piece): the contact kernel
+/// on every pair, the springs (`springs`, the range's own) updated, the results added onto the
+/// particles ([`Accumulator`], whose force arrays the caller has zeroed), and, if `record` is
+/// not empty, each pair's result stored there.
+pub fn pair_piece(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<usize>, springs: &mut [[f64; 2]], acc: &mut Accumulator, record: &mut [PairOutput]) {
+    let k = range.len();
+    let springs = &mut springs[..k];
+    let (li, lj, imx, imy) = (&c.i[range.clone()], &c.j[range.clone()], &c.image_x[range.clone()], &c.image_y[range]);
+    let recording = !record.is_empty();
+    let record = if recording { &mut record[..k] } else { record };
+    if c.law.is_frictionless() {
+        for q in 0..k {
+            let input = pair_input(c, kin, li[q], lj[q], imx[q], imy[q]);
+            let o = contact::frictionless(&c.law, &input);
+            // every pair, touching or not: a halo slot must be written each step
+            acc.add_pair(q, li[q], lj[q], &o);
+            if recording {
+                record[q] = o;
+            }
+        }
+        return;
+    }
+    let mut b = Block::new();
+    let mut start = 0;
+    while start < k {
+        let len = BLOCK.min(k - start);
+        let s = start..start + len;
+        frictional_block(c, kin, &mut b, &li[s.clone()], &lj[s.clone()], &imx[s.clone()], &imy[s.clone()], &mut springs[s.clone()]);
+        // 3: results onto the particles (and the record); the pairs that may slide through the
+        // exact kernel
+        for q in 0..len {
+            let o = if b.check[q] {
+                let p = PairInput { dx: b.dx[q], dy: b.dy[q], dvx: b.dvx[q], dvy: b.dvy[q], omega_i: b.wi[q], omega_j: b.wj[q], radius_i: b.ri[q], radius_j: b.rj[q] };
+                let mut spring = [b.s0[q], b.s1[q]];
+                let o = contact::frictional(&c.law, &p, &mut spring, c.dt, c.advance_history);
+                springs[start + q] = spring;
+                o
+            } else {
+                PairOutput { fx: b.fx[q], fy: b.fy[q], torque_i: b.ti[q], torque_j: b.tj[q], touching: b.touching[q], sliding: false }
+            };
+            // a non-touching pair adds zeros: no branch (it would be unpredictable)
+            acc.add_pair(start + q, li[start + q], lj[start + q], &o);
+            if recording {
+                record[start + q] = o;
+            }
+        }
+        start += len;
+    }
+}
+
 #[inline(always)]
-fn sum_for(inc: &[u32], pairs: &[PairOutput]) -> (f64, f64, f64) {
+fn pair_input(c: &PairContext, kin: &[Kinematics], a: u32, b: u32, imx: f64, imy: f64) -> PairInput {
+    let (ka, kb) = (&kin[a as usize], &kin[b as usize]);
+    PairInput {
+        dx: ka.x.get() - kb.x.get() - (imx * c.lx + imy * c.offset),
+        dy: ka.y.get() - kb.y.get() - imy * c.ly,
+        dvx: ka.vx.get() - kb.vx.get() - imy * c.vjump,
+        dvy: ka.vy.get() - kb.vy.get(),
+        omega_i: ka.omega.get(),
+        omega_j: kb.omega.get(),
+        radius_i: ka.radius.get(),
+        radius_j: kb.radius.get(),
+    }
+}
+
+/// Steps 1 and 2 of one block of at most [`BLOCK`] frictional pairs: geometry, then the
+/// kernel; the springs of the pairs that stick (or do not touch) are updated.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, li: &[u32], lj: &[u32], imx: &[f64], imy: &[f64], springs: &mut [[f64; 2]]) {
+    let k = springs.len().min(BLOCK);
+    let (li, lj, imx, imy, springs) = (&li[..k], &lj[..k], &imx[..k], &imy[..k], &mut springs[..k]);
+    // 1: geometry of every pair into the block; no store address depends on a loaded value, so
+    // the (cache-missing) loads of many pairs are in flight together
+    for q in 0..k {
+        let p = pair_input(c, kin, li[q], lj[q], imx[q], imy[q]);
+        b.dx[q] = p.dx;
+        b.dy[q] = p.dy;
+        b.dvx[q] = p.dvx;
+        b.dvy[q] = p.dvy;
+        b.wi[q] = p.omega_i;
+        b.wj[q] = p.omega_j;
+        b.ri[q] = p.radius_i;
+        b.rj[q] = p.radius_j;
+        b.s0[q] = springs[q][0];
+        b.s1[q] = springs[q][1];
+    }
+    // 2: the contact law on the whole block, straight-line code, non-touching pairs masked
+    if c.advance_history {
+        sticking_kernel::<true>(&c.law, c.dt, b, k);
+    } else {
+        sticking_kernel::<false>(&c.law, c.dt, b, k);
+    }
+    for q in 0..k {
+        springs[q] = [b.n0[q], b.n1[q]];
+    }
+}
+
+/// [`contact::frictional`] on the pairs of a block, assuming they stick, with a flag on each
+/// touching pair that might slide. Bit for bit the arithmetic of the kernel for a pair that
+/// sticks, and zero force and spring for a pair that does not touch (selected, not branched).
+/// The Coulomb test |F_t| > mu |F_n| is replaced by a conservative test on the squares (no
+/// square root): a pair passes it only if |F_t|^2 < mu^2 F_n^2 (1 - 1e-9) with the right side
+/// a normal number, which bounds the rounding of both squares and of the square root well
+/// inside the 1e-9 margin, so a pair not flagged does not slide. Flagged pairs (and any
+/// non-finite case) are redone by the exact kernel.
+#[inline(always)]
+fn sticking_kernel<const ADVANCE: bool>(law: &ContactLaw, dt: f64, b: &mut Block, k: usize) {
+    let ContactLaw { kn, kt, gamma_n, gamma_t, mu } = *law;
+    let margin = 1.0 - 1e-9;
+    let k = k.min(BLOCK);
+    for q in 0..k {
+        let (dx, dy) = (b.dx[q], b.dy[q]);
+        let rsq = dx * dx + dy * dy;
+        let radsum = b.ri[q] + b.rj[q];
+        let touching = !(rsq >= radsum * radsum);
+        let r = rsq.sqrt();
+        let rinv = 1.0 / r;
+        let rsqinv = 1.0 / rsq;
+        let vnnr = b.dvx[q] * dx + b.dvy[q] * dy;
+        let vt1 = b.dvx[q] - dx * vnnr * rsqinv;
+        let vt2 = b.dvy[q] - dy * vnnr * rsqinv;
+        let wr3 = (b.ri[q] * b.wi[q] + b.rj[q] * b.wj[q]) * rinv;
+        let damp = gamma_n * vnnr * rsqinv;
+        let ccel = kn * (radsum - r) * rinv - damp;
+        let vtr1 = vt1 + dy * wr3;
+        let vtr2 = vt2 - dx * wr3;
+        let (mut a0, mut a1) = (b.s0[q], b.s1[q]);
+        if ADVANCE {
+            a0 += vtr1 * dt;
+            a1 += vtr2 * dt;
+        }
+        let rsht = (a0 * dx + a1 * dy) * rsqinv;
+        if ADVANCE {
+            a0 -= rsht * dx;
+            a1 -= rsht * dy;
+        }
+        let fs1 = -(kt * a0 + gamma_t * vtr1);
+        let fs2 = -(kt * a1 + gamma_t * vtr2);
+        let fnorm = mu * (ccel * r).abs();
+        let limit = fnorm * fnorm * margin;
+        let sticks = (fs1 * fs1 + fs2 * fs2) < limit && limit >= f64::MIN_POSITIVE;
+        let tor3 = rinv * (dx * fs2 - dy * fs1);
+        let keep = |v: f64| if touching { v } else { 0.0 };
+        b.touching[q] = touching;
+        b.check[q] = touching & !sticks;
+        b.n0[q] = keep(a0);
+        b.n1[q] = keep(a1);
+        b.fx[q] = keep(dx * ccel + fs1);
+        b.fy[q] = keep(dy * ccel + fs2);
+        b.ti[q] = keep(-b.ri[q] * tor3);
+        b.tj[q] = keep(-b.rj[q] * tor3);
+    }
+}
+
+/// The sums of a halo particle's slots, in pair order.
+#[inline(always)]
+fn slot_sum(slots: &[SharedF64], from: usize, to: usize) -> (f64, f64, f64) {
     let (mut sx, mut sy, mut st) = (0.0, 0.0, 0.0);
-    for &e in inc {
-        let o = &pairs[(e >> 1) as usize];
-        let side = (e & 1) as u64;
-        let sign = side << 63;
-        sx += f64::from_bits(o.fx.to_bits() ^ sign);
-        sy += f64::from_bits(o.fy.to_bits() ^ sign);
-        st += if side == 0 { o.torque_i } else { o.torque_j };
+    for s in slots[3 * from..3 * to].chunks_exact(3) {
+        sx += s[0].get();
+        sy += s[1].get();
+        st += s[2].get();
     }
     (sx, sy, st)
 }
 
-/// Sum the pair results onto particles in incidence (pair) order.
-pub fn gather(p: &mut Particles, list: &PairList, pairs: &[PairOutput], exec: Execution) {
-    let (start, inc) = (&list.incidence_start[..p.len() + 1], &list.incidence[..]);
-    let particle_chunk = |base: usize, fx: &mut [f64], fy: &mut [f64], tq: &mut [f64]| {
-        let k = fx.len();
-        let (fy, tq) = (&mut fy[..k], &mut tq[..k]);
-        for q in 0..k {
-            let a = base + q;
-            let (sx, sy, st) = sum_for(&inc[start[a] as usize..start[a + 1] as usize], pairs);
-            fx[q] = sx;
-            fy[q] = sy;
-            tq[q] = st;
-        }
-    };
-    match exec {
-        Execution::Serial => particle_chunk(0, &mut p.fx, &mut p.fy, &mut p.torque),
-        Execution::Parallel => {
-            let piece = piece_len(p.len());
-            p.fx.par_chunks_mut(piece)
-                .zip(p.fy.par_chunks_mut(piece))
-                .zip(p.torque.par_chunks_mut(piece))
-                .enumerate()
-                .for_each(|(c, ((fx, fy), tq))| particle_chunk(c * piece, fx, fy, tq))
-        }
-    }
+/// A thread's range of the particle arrays, [base, base + len), for the per-particle passes.
+pub struct ParticlePiece<'a> {
+    pub base: usize,
+    pub x: &'a mut [f64],
+    pub y: &'a mut [f64],
+    pub vx: &'a mut [f64],
+    pub vy: &'a mut [f64],
+    pub omega: &'a mut [f64],
+    pub fx: &'a mut [f64],
+    pub fy: &'a mut [f64],
+    pub torque: &'a mut [f64],
+    pub mass: &'a [f64],
+    pub inertia_factor: &'a [f64],
+    pub radius: &'a [f64],
+    pub role: &'a [Role],
 }
 
-/// Pass 2 fused with the closing half kick of velocity Verlet: gather particle k's force and
-/// torque, then v += dt/2 F/m, omega += dt/2 T/I for bulk particles (the arithmetic of
-/// [`crate::integrator::second_half`]). Returns false if a velocity or spin is not finite.
-pub fn gather_and_kick(p: &mut Particles, list: &PairList, pairs: &[PairOutput], dt: f64, exec: Execution) -> bool {
-    let n = p.len();
-    let (start, inc) = (&list.incidence_start[..n + 1], &list.incidence[..]);
-    let dtf = 0.5 * dt;
-    let (mass, inf, rad, role) = (&p.mass[..n], &p.inertia_factor[..n], &p.radius[..n], &p.role[..n]);
-    let chunk = |base: usize, fx: &mut [f64], fy: &mut [f64], tq: &mut [f64], vx: &mut [f64], vy: &mut [f64], om: &mut [f64]| -> bool {
-        let k = fx.len();
-        let (fy, tq, vx, vy, om) = (&mut fy[..k], &mut tq[..k], &mut vx[..k], &mut vy[..k], &mut om[..k]);
-        let (mass, inf, rad, role) = (&mass[base..base + k], &inf[base..base + k], &rad[base..base + k], &role[base..base + k]);
+impl<'a> ParticlePiece<'a> {
+    /// The whole of `p` as one piece.
+    pub fn whole(p: &'a mut Particles) -> Self {
+        ParticlePiece {
+            base: 0,
+            x: &mut p.x,
+            y: &mut p.y,
+            vx: &mut p.vx,
+            vy: &mut p.vy,
+            omega: &mut p.omega,
+            fx: &mut p.fx,
+            fy: &mut p.fy,
+            torque: &mut p.torque,
+            mass: &p.mass,
+            inertia_factor: &p.inertia_factor,
+            radius: &p.radius,
+            role: &p.role,
+        }
+    }
+
+    /// A piece of no particles at index `base`.
+    pub fn empty(base: usize) -> Self {
+        ParticlePiece { base, x: &mut [], y: &mut [], vx: &mut [], vy: &mut [], omega: &mut [], fx: &mut [], fy: &mut [], torque: &mut [], mass: &[], inertia_factor: &[], radius: &[], role: &[] }
+    }
+
+    /// Cut `p` into consecutive pieces of `len` particles (the last may be shorter).
+    pub fn split(p: &'a mut Particles, len: usize) -> Vec<Self> {
+        let len = len.max(1);
+        let n = p.len();
+        let mut out = Vec::with_capacity(n.div_ceil(len));
+        let mut rest = ParticlePiece::whole(p);
+        while !rest.x.is_empty() {
+            let k = len.min(rest.x.len());
+            let (head, tail) = rest.split_at(k);
+            out.push(head);
+            rest = tail;
+        }
+        out
+    }
+
+    fn split_at(self, k: usize) -> (Self, Self) {
+        let (x0, x1) = self.x.split_at_mut(k);
+        let (y0, y1) = self.y.split_at_mut(k);
+        let (vx0, vx1) = self.vx.split_at_mut(k);
+        let (vy0, vy1) = self.vy.split_at_mut(k);
+        let (w0, w1) = self.omega.split_at_mut(k);
+        let (fx0, fx1) = self.fx.split_at_mut(k);
+        let (fy0, fy1) = self.fy.split_at_mut(k);
+        let (t0, t1) = self.torque.split_at_mut(k);
+        let (m0, m1) = self.mass.split_at(k);
+        let (i0, i1) = self.inertia_factor.split_at(k);
+        let (r0, r1) = self.radius.split_at(k);
+        let (o0, o1) = self.role.split_at(k);
+        (
+            ParticlePiece { base: self.base, x: x0, y: y0, vx: vx0, vy: vy0, omega: w0, fx: fx0, fy: fy0, torque: t0, mass: m0, inertia_factor: i0, radius: r0, role: o0 },
+            ParticlePiece { base: self.base + k, x: x1, y: y1, vx: vx1, vy: vy1, omega: w1, fx: fx1, fy: fy1, torque: t1, mass: m1, inertia_factor: i1, radius: r1, role: o1 },
+        )
+    }
+
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Store this piece's kinematics records.
+    pub fn store_kinematics(&self, kin: &[Kinematics]) {
+        let k = self.len();
+        let (x, y, vx, vy, om, rad) = (&self.x[..k], &self.y[..k], &self.vx[..k], &self.vy[..k], &self.omega[..k], &self.radius[..k]);
+        for (q, r) in kin[self.base..self.base + k].iter().enumerate() {
+            r.store(x[q], y[q], vx[q], vy[q], om[q], rad[q]);
+        }
+    }
+
+    /// Zero this piece's forces and torques (before a pair pass adds onto them).
+    pub fn clear_forces(&mut self) {
+        self.fx.fill(0.0);
+        self.fy.fill(0.0);
+        self.torque.fill(0.0);
+    }
+
+    /// The accumulator of a pair pass onto this piece.
+    pub fn accumulator<'b>(&'b mut self, code: &'b [[u32; 2]], slots: &'b [SharedF64]) -> Accumulator<'b> {
+        Accumulator { base: self.base, fx: self.fx, fy: self.fy, torque: self.torque, code, slots }
+    }
+
+    /// Pass 2, fused with the closing half kick of velocity Verlet: finish the halo particles'
+    /// sums from their slots (`halo_start` empty when there are none), then (if `kick`)
+    /// v += dt/2 F/m, omega += dt/2 T/I for bulk particles (the arithmetic of
+    /// [`crate::integrator::second_half`]). Returns false if a velocity or spin is not finite.
+    pub fn gather_and_kick(&mut self, halo_start: &[u32], slots: &[SharedF64], dt: f64, kick: bool) -> bool {
+        let k = self.len();
+        let dtf = 0.5 * dt;
+        let (fx, fy, tq, vx, vy, om) = (&mut self.fx[..k], &mut self.fy[..k], &mut self.torque[..k], &mut self.vx[..k], &mut self.vy[..k], &mut self.omega[..k]);
+        if !halo_start.is_empty() {
+            let start = &halo_start[self.base..self.base + k + 1];
+            for q in 0..k {
+                let (from, to) = (start[q] as usize, start[q + 1] as usize);
+                if from < to {
+                    (fx[q], fy[q], tq[q]) = slot_sum(slots, from, to);
+                }
+            }
+        }
+        let (mass, inf, rad, role) = (&self.mass[..k], &self.inertia_factor[..k], &self.radius[..k], &self.role[..k]);
         let mut finite = true;
         for q in 0..k {
-            let a = base + q;
-            let (sx, sy, st) = sum_for(&inc[start[a] as usize..start[a + 1] as usize], pairs);
-            fx[q] = sx;
-            fy[q] = sy;
-            tq[q] = st;
-            if role[q] == Role::Bulk {
+            if kick && role[q] == Role::Bulk {
                 let dtfm = dtf / mass[q];
-                vx[q] += dtfm * sx;
-                vy[q] += dtfm * sy;
+                vx[q] += dtfm * fx[q];
+                vy[q] += dtfm * fy[q];
                 let dtirotate = (dtf / inf[q]) / (rad[q] * rad[q] * mass[q]);
-                om[q] += dtirotate * st;
+                om[q] += dtirotate * tq[q];
             }
             // v * 0 is 0 for finite v, NaN otherwise (the test of Simulation::check_finite)
             finite &= vx[q] * 0.0 + vy[q] * 0.0 + om[q] * 0.0 == 0.0;
         }
         finite
-    };
-    match exec {
-        Execution::Serial => chunk(0, &mut p.fx, &mut p.fy, &mut p.torque, &mut p.vx, &mut p.vy, &mut p.omega),
-        Execution::Parallel => {
-            let piece = piece_len(n);
-            let pieces: Vec<_> = p
-                .fx
-                .chunks_mut(piece)
-                .zip(p.fy.chunks_mut(piece))
-                .zip(p.torque.chunks_mut(piece))
-                .zip(p.vx.chunks_mut(piece))
-                .zip(p.vy.chunks_mut(piece))
-                .zip(p.omega.chunks_mut(piece))
-                .collect();
-            on_pinned_threads(pieces, |c, (((((fx, fy), tq), vx), vy), om)| chunk(c * piece, fx, fy, tq, vx, vy, om))
-                .into_iter()
-                .all(|ok| ok)
-        }
     }
+}
+
+/// Compute all pair forces (recorded in `out`, one per pair) and the per-particle force and
+/// torque sums at the current state, serially (the set-up and one-off evaluations; steps go
+/// through [`crate::team`]).
+pub fn compute(p: &mut Particles, b: &LeesEdwards, list: &mut PairList, law: &ContactLaw, dt: f64, advance_history: bool, out: &mut Vec<PairOutput>) {
+    let (n, m) = (p.len(), list.len());
+    out.resize(m, PairOutput::default());
+    let mut work = std::mem::take(&mut list.work);
+    work.resize(n);
+    fill_kinematics(p, &work.kin, 0, n);
+    let mut springs = std::mem::take(&mut list.spring);
+    let ctx = PairContext::new(list, b, law, dt, advance_history);
+    let mut piece = ParticlePiece::whole(p);
+    piece.clear_forces();
+    pair_piece(&ctx, &work.kin, 0..m, &mut springs, &mut piece.accumulator(&[], &[]), out);
+    list.spring = springs;
+    list.work = work;
 }
 
 /// The straightforward force routine the optimised path is tested against bit for bit

@@ -3,7 +3,7 @@
 //! the new positions and the half-step velocities. Only [`Role::Bulk`] particles are moved;
 //! walls are moved by their protocol.
 
-use crate::forces::Execution;
+use crate::forces::{Kinematics, ParticlePiece};
 use crate::state::{Particles, Role};
 
 /// v += dt/2 F/m, x += dt v, omega += dt/2 T/I.
@@ -39,73 +39,42 @@ pub fn second_half(p: &mut Particles, dt: f64) {
     }
 }
 
-/// Particles per rayon task in the fused passes.
-
-/// [`first_half`] fused with the neighbour-list displacement measure: after the drift,
-/// returns max_k |u_k|^2 with u = r - r0 - dgamma y0 e_x (see [`crate::neighbours`]) over
-/// all particles, or 0 when `reference` is None. Same arithmetic as `first_half` followed by
-/// `PairList::needs_rebuild`; max is order-independent, so serial and parallel agree.
-pub fn first_half_tracking(
-    p: &mut Particles,
-    dt: f64,
-    reference: Option<(&[f64], &[f64], f64)>,
-    exec: Execution,
-) -> f64 {
-    let n = p.len();
+/// [`first_half`] on one thread's piece, fused with the neighbour-list displacement measure
+/// and the store of the kinematics records the pair pass reads: after the drift, returns
+/// max_k |u_k|^2 with u = r - r0 - dgamma y0 e_x (see [`crate::neighbours`]) over the piece,
+/// or 0 when `reference` is None. Same arithmetic as `first_half` followed by
+/// `PairList::needs_rebuild`; max is order-independent, so any cut into pieces agrees.
+pub fn first_half_piece(p: &mut ParticlePiece, dt: f64, reference: Option<(&[f64], &[f64], f64)>, kin: &[Kinematics]) -> f64 {
+    let k = p.len();
     let dtf = 0.5 * dt;
-    let (fx, fy, tq) = (&p.fx[..n], &p.fy[..n], &p.torque[..n]);
-    let (mass, inf, rad, role) = (&p.mass[..n], &p.inertia_factor[..n], &p.radius[..n], &p.role[..n]);
-    let (x0, y0, dgamma) = match reference {
-        Some((x0, y0, g)) => (&x0[..n], &y0[..n], g),
-        None => (&[][..], &[][..], 0.0),
-    };
-    let track = reference.is_some();
-    let chunk = |base: usize, x: &mut [f64], y: &mut [f64], vx: &mut [f64], vy: &mut [f64], om: &mut [f64]| -> f64 {
-        let k = x.len();
-        let (y, vx, vy, om) = (&mut y[..k], &mut vx[..k], &mut vy[..k], &mut om[..k]);
-        let r = base..base + k;
-        let (fx, fy, tq) = (&fx[r.clone()], &fy[r.clone()], &tq[r.clone()]);
-        let (mass, inf, rad, role) = (&mass[r.clone()], &inf[r.clone()], &rad[r.clone()], &role[r.clone()]);
+    let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
+    let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
+    let (mass, inf, rad, role) = (&p.mass[..k], &p.inertia_factor[..k], &p.radius[..k], &p.role[..k]);
+    for q in 0..k {
+        if role[q] != Role::Bulk {
+            continue;
+        }
+        let dtfm = dtf / mass[q];
+        vx[q] += dtfm * fx[q];
+        vy[q] += dtfm * fy[q];
+        x[q] += dt * vx[q];
+        y[q] += dt * vy[q];
+        let dtirotate = (dtf / inf[q]) / (rad[q] * rad[q] * mass[q]);
+        om[q] += dtirotate * tq[q];
+    }
+    p.store_kinematics(kin);
+    let mut max_u2: f64 = 0.0;
+    if let Some((x0, y0, dgamma)) = reference {
+        let r = p.base..p.base + k;
+        let (x0, y0) = (&x0[r.clone()], &y0[r]);
+        let (x, y) = (&p.x[..k], &p.y[..k]);
         for q in 0..k {
-            if role[q] != Role::Bulk {
-                continue;
-            }
-            let dtfm = dtf / mass[q];
-            vx[q] += dtfm * fx[q];
-            vy[q] += dtfm * fy[q];
-            x[q] += dt * vx[q];
-            y[q] += dt * vy[q];
-            let dtirotate = (dtf / inf[q]) / (rad[q] * rad[q] * mass[q]);
-            om[q] += dtirotate * tq[q];
-        }
-        let mut max_u2: f64 = 0.0;
-        if track {
-            let (x0, y0) = (&x0[r.clone()], &y0[r]);
-            for q in 0..k {
-                let ux = x[q] - x0[q] - dgamma * y0[q];
-                let uy = y[q] - y0[q];
-                max_u2 = max_u2.max(ux * ux + uy * uy);
-            }
-        }
-        max_u2
-    };
-    match exec {
-        Execution::Serial => chunk(0, &mut p.x, &mut p.y, &mut p.vx, &mut p.vy, &mut p.omega),
-        Execution::Parallel => {
-            let piece = crate::forces::piece_len(n);
-            let pieces: Vec<_> = p
-                .x
-                .chunks_mut(piece)
-                .zip(p.y.chunks_mut(piece))
-                .zip(p.vx.chunks_mut(piece))
-                .zip(p.vy.chunks_mut(piece))
-                .zip(p.omega.chunks_mut(piece))
-                .collect();
-            crate::forces::on_pinned_threads(pieces, |c, ((((x, y), vx), vy), om)| chunk(c * piece, x, y, vx, vy, om))
-                .into_iter()
-                .fold(0.0, f64::max)
+            let ux = x[q] - x0[q] - dgamma * y0[q];
+            let uy = y[q] - y0[q];
+            max_u2 = max_u2.max(ux * ux + uy * uy);
         }
     }
+    max_u2
 }
 
 /// Largest stable time step of the scheme above for a damped mode x'' = -w2 x - c x'

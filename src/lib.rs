@@ -26,6 +26,7 @@ pub mod scene;
 pub mod simulation;
 pub mod state;
 pub mod stats;
+pub mod team;
 pub mod validate;
 pub mod walls;
 

@@ -12,7 +12,6 @@
 
 use crate::boundary::{Image, LeesEdwards};
 use crate::state::Particles;
-use std::collections::HashMap;
 
 /// The Verlet pair list with the per-pair contact history and the per-particle incidence.
 #[derive(Clone, Debug, Default)]
@@ -103,7 +102,7 @@ impl PairList {
 
     /// The criterion 2 max|u| + |dgamma| r_list > skin from max |u|^2.
     pub fn rebuild_due(&self, max_u2: f64, dgamma: f64) -> bool {
-        2.0 * max_u2.sqrt() + dgamma.abs() * self.r_list > self.skin
+        rebuild_due(max_u2, dgamma, self.r_list, self.skin)
     }
 
     /// Wrap particles into the box, then build the list and carry the springs over.
@@ -126,17 +125,7 @@ impl PairList {
         } else {
             self.build_brute_force(p, b);
         }
-        self.spring = (0..self.i.len())
-            .map(|k| {
-                let (ia, ja) = (p.id[self.i[k] as usize], p.id[self.j[k] as usize]);
-                let key = (ia.min(ja), ia.max(ja));
-                match old.get(&key) {
-                    Some(s) if ia < ja => *s,
-                    Some(s) => [-s[0], -s[1]],
-                    None => [0.0, 0.0],
-                }
-            })
-            .collect();
+        self.spring = old.carry(&self.i, &self.j, &p.id);
         self.build_incidence(p.len());
         self.x0 = p.x.clone();
         self.y0 = p.y.clone();
@@ -144,26 +133,20 @@ impl PairList {
         self.builds += 1;
     }
 
-    /// Nonzero springs keyed by (smaller id, larger id), oriented smaller-larger.
-    fn springs_by_id(&self, p: &Particles) -> HashMap<(u32, u32), [f64; 2]> {
-        let mut map = HashMap::new();
-        for k in 0..self.i.len() {
-            let s = self.spring[k];
-            if s[0] == 0.0 && s[1] == 0.0 {
-                continue;
-            }
-            let (ia, ja) = (p.id[self.i[k] as usize], p.id[self.j[k] as usize]);
-            if ia < ja {
-                map.insert((ia, ja), s);
-            } else {
-                map.insert((ja, ia), [-s[0], -s[1]]);
-            }
-        }
-        map
+    /// The nonzero springs by particle id, to carry over a build.
+    fn springs_by_id(&self, p: &Particles) -> SpringsById {
+        SpringsById::new(&self.i, &self.j, &self.spring, &p.id)
     }
 
     fn push_if_near(&mut self, p: &Particles, b: &LeesEdwards, a: usize, c: usize) {
         let (dx, dy, im) = b.minimum_image(p.x[a] - p.x[c], p.y[a] - p.y[c]);
+        self.push_if_within(p, a, c, dx, dy, im);
+    }
+
+    /// List the pair (a, c) with displacement (dx, dy) to c's image `im` if it is within the
+    /// list cutoff (only one image can be: each periodic side exceeds twice the cutoff).
+    #[inline]
+    fn push_if_within(&mut self, p: &Particles, a: usize, c: usize, dx: f64, dy: f64, im: Image) {
         let cut = p.radius[a] + p.radius[c] + self.skin;
         if dx * dx + dy * dy < cut * cut {
             self.i.push(a as u32);
@@ -226,9 +209,14 @@ impl PairList {
                 let last = ((xc + self.r_list) / wx).floor() as isize;
                 for cx in first..=last {
                     let c = row as usize * ncx + cx.rem_euclid(ncx as isize) as usize;
+                    // the cell's image: its particles' images near a are shifted by this
+                    let im = Image { nx: cx.div_euclid(ncx as isize) as i32, ny: ny as i32 };
+                    let (sx, sy) = b.shift(im);
                     for &m in &members[start[c] as usize..start[c + 1] as usize] {
-                        if (m as usize) > a {
-                            self.push_if_near(p, b, a, m as usize);
+                        let m = m as usize;
+                        if m > a {
+                            let (dx, dy) = (p.x[a] - p.x[m] - sx, p.y[a] - p.y[m] - sy);
+                            self.push_if_within(p, a, m, dx, dy, im);
                         }
                     }
                 }
@@ -258,6 +246,67 @@ impl PairList {
         self.incidence_start = start;
         self.incidence = inc;
     }
+}
+
+/// The nonzero springs of a list by particle id, oriented from the smaller id to the larger:
+/// for id k, the entries `other[start[k]..start[k + 1]]` with their springs (a counting sort,
+/// no hashing; a disk has a handful of contacts).
+struct SpringsById {
+    start: Vec<u32>,
+    other: Vec<u32>,
+    spring: Vec<[f64; 2]>,
+}
+
+impl SpringsById {
+    fn new(li: &[u32], lj: &[u32], springs: &[[f64; 2]], id: &[u32]) -> Self {
+        let n = id.iter().max().map_or(0, |&m| m as usize + 1);
+        let key = |k: usize| {
+            let (ia, ja) = (id[li[k] as usize], id[lj[k] as usize]);
+            let s = springs[k];
+            if ia < ja { (ia, ja, s) } else { (ja, ia, [-s[0], -s[1]]) }
+        };
+        let live = |k: usize| springs[k] != [0.0, 0.0];
+        let mut start = vec![0u32; n + 1];
+        for k in (0..springs.len()).filter(|&k| live(k)) {
+            start[key(k).0 as usize + 1] += 1;
+        }
+        for k in 0..n {
+            start[k + 1] += start[k];
+        }
+        let total = start[n] as usize;
+        let (mut other, mut spring) = (vec![0u32; total], vec![[0.0; 2]; total]);
+        let mut fill = start.clone();
+        for k in (0..springs.len()).filter(|&k| live(k)) {
+            let (lo, hi, s) = key(k);
+            let at = fill[lo as usize] as usize;
+            other[at] = hi;
+            spring[at] = s;
+            fill[lo as usize] += 1;
+        }
+        SpringsById { start, other, spring }
+    }
+
+    /// The springs of the pairs (i, j) (particle indices; ids from `id`), oriented i-j; zero
+    /// for a pair without one.
+    fn carry(&self, li: &[u32], lj: &[u32], id: &[u32]) -> Vec<[f64; 2]> {
+        (0..li.len())
+            .map(|k| {
+                let (ia, ja) = (id[li[k] as usize], id[lj[k] as usize]);
+                let (lo, hi) = (ia.min(ja), ia.max(ja));
+                let Some(r) = self.start.get(lo as usize..lo as usize + 2) else { return [0.0, 0.0] };
+                match (r[0] as usize..r[1] as usize).find(|&e| self.other[e] == hi) {
+                    Some(e) if ia < ja => self.spring[e],
+                    Some(e) => [-self.spring[e][0], -self.spring[e][1]],
+                    None => [0.0, 0.0],
+                }
+            })
+            .collect()
+    }
+}
+
+/// The rebuild criterion 2 max|u| + |dgamma| r_list > skin, from max |u|^2.
+pub fn rebuild_due(max_u2: f64, dgamma: f64, r_list: f64, skin: f64) -> bool {
+    2.0 * max_u2.sqrt() + dgamma.abs() * r_list > skin
 }
 
 /// Stable reorder of the particles by the cell (row-major) that holds them.

@@ -7,6 +7,7 @@ use crate::boundary::LeesEdwards;
 use crate::contact::{ContactLaw, PairOutput};
 use crate::forces::{self, Execution};
 use crate::integrator;
+use crate::team;
 use crate::neighbours::PairList;
 use crate::state::{Particles, Role};
 use crate::{Error, Result};
@@ -93,16 +94,7 @@ impl Simulation {
 
     /// Evaluate all forces at the current state; springs advance only if `advance_history`.
     pub fn compute_forces(&mut self, advance_history: bool) {
-        forces::compute(
-            &mut self.particles,
-            &self.boundary,
-            &mut self.list,
-            &self.law,
-            self.dt,
-            advance_history,
-            &mut self.pair_forces,
-            self.execution,
-        );
+        forces::compute(&mut self.particles, &self.boundary, &mut self.list, &self.law, self.dt, advance_history, &mut self.pair_forces);
     }
 
     /// Rebuild the pair list now if the skin criterion asks for it.
@@ -112,44 +104,9 @@ impl Simulation {
         }
     }
 
-    /// One velocity-Verlet step: the fused passes of [`Simulation::step_reference`].
+    /// One velocity-Verlet step (see [`Simulation::run`]).
     pub fn step(&mut self) -> Result<()> {
-        // the box the list check and the forces see: advanced now, or after the forces with
-        // LAMMPS's tilt lag
-        let mut next = self.boundary.clone();
-        if !self.lammps_tilt_lag {
-            next.advance(self.dt);
-        }
-        let reference = self.list.displacement_reference(self.particles.len(), &next);
-        let dgamma = reference.map(|r| r.2);
-        let max_u2 = integrator::first_half_tracking(&mut self.particles, self.dt, reference, self.execution);
-        if !self.lammps_tilt_lag {
-            self.boundary.advance(self.dt);
-        }
-        if dgamma.is_none_or(|g| self.list.rebuild_due(max_u2, g)) {
-            self.list.rebuild(&mut self.particles, &mut self.boundary);
-        }
-        forces::compute_pairs(
-            &self.particles,
-            &self.boundary,
-            &mut self.list,
-            &self.law,
-            self.dt,
-            true,
-            &mut self.pair_forces,
-            self.execution,
-        );
-        if self.lammps_tilt_lag {
-            self.boundary.advance(self.dt);
-        }
-        let finite = forces::gather_and_kick(&mut self.particles, &self.list, &self.pair_forces, self.dt, self.execution);
-        self.step += 1;
-        self.time += self.dt;
-        if finite {
-            Ok(())
-        } else {
-            self.check_finite()
-        }
+        self.run(1)
     }
 
     /// One step the straightforward way (separate serial passes, the reference force
@@ -178,9 +135,32 @@ impl Simulation {
         self.check_finite()
     }
 
+    /// `steps` velocity-Verlet steps, in parallel regions of [`crate::team`] on
+    /// [`Execution::threads`] threads: the fused passes of [`Simulation::step_reference`],
+    /// bit for bit. Call it with many steps at once where possible: a region starts its helper
+    /// threads once (tens of microseconds) and then runs step after step with spin barriers.
     pub fn run(&mut self, steps: u64) -> Result<()> {
-        for _ in 0..steps {
-            self.step()?;
+        let threads = self.execution.threads();
+        let (mut left, mut mid) = (steps, false);
+        while left > 0 {
+            let region = team::run_region(self, left, threads, mid);
+            for _ in 0..region.steps {
+                self.step += 1;
+                self.time += self.dt;
+            }
+            left -= region.steps;
+            self.boundary = region.boundary;
+            match region.exit {
+                team::Exit::Done => {}
+                team::Exit::NonFinite => return self.check_finite(),
+                team::Exit::Rebuild => {
+                    if !self.lammps_tilt_lag {
+                        self.boundary.advance(self.dt);
+                    }
+                    self.list.rebuild(&mut self.particles, &mut self.boundary);
+                    mid = true;
+                }
+            }
         }
         Ok(())
     }

@@ -89,8 +89,12 @@ pub fn run(req: &ShearRequest) -> Result<ShearSummary> {
     let every = sample_interval(measure_steps);
     let (mut sigma, mut pressure, mut z, mut sliding, mut temp) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for k in 1..=measure_steps {
-        sim.step()?;
+    let mut k = 0;
+    while k < measure_steps {
+        // to the next sample in one run (one parallel region)
+        let chunk = (every - k % every).min(measure_steps - k);
+        sim.run(chunk)?;
+        k += chunk;
         if k % every == 0 {
             let s = measure::stress(&sim);
             let c = measure::contacts(&sim);

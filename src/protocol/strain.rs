@@ -207,8 +207,15 @@ pub fn run_sweep(cfg: &RunConfig, mut st: SweepState, dir: &Path, progress: &dyn
                 st.cursor.steps_done = 0;
                 continue;
             }
-            st.sim.step()?;
-            st.cursor.steps_done += 1;
+            // run to the next event (sample, progress tick, checkpoint, stage end) in one go:
+            // a multi-step run is one parallel region
+            let done = st.cursor.steps_done;
+            let mut chunk = (stage_len - done).min(256 - done % 256).min(s.checkpoint_every_steps - done % s.checkpoint_every_steps);
+            if st.cursor.measuring {
+                chunk = chunk.min(every - done % every);
+            }
+            st.sim.run(chunk)?;
+            st.cursor.steps_done += chunk;
             if st.cursor.measuring && st.cursor.steps_done % every == 0 {
                 st.partial.sample(&st.sim, s.profile_bins);
             }

@@ -1,0 +1,212 @@
+//! The step driver: many velocity-Verlet steps in one parallel region.
+//!
+//! A region runs on the calling thread and `threads - 1` scoped helpers. Each thread owns one
+//! fixed range of the particles and one of the pairs for the whole region (so its data stays
+//! in its core's cache), and a step is three passes separated by spin barriers:
+//!
+//! 1. half kick and drift of its particles, their [`Kinematics`] records, and the largest
+//!    displacement since the list build ([`integrator::first_half_piece`]);
+//! 2. the pair pass over its pairs ([`forces::pair_piece`]);
+//! 3. its particles' slot sums and the closing half kick.
+//!
+//! Every pair and particle is computed by the same arithmetic whoever owns it, so the result
+//! is bit-identical for any thread count. A region ends when its steps are done, when the
+//! displacement criterion asks for a list build (serial, done by the caller between regions,
+//! which then resumes the step at pass 2), or when a state is not finite. Spin barriers cost
+//! well under a microsecond; a thread wake-up per pass (a thread pool's fork-join) costs tens.
+
+use crate::boundary::LeesEdwards;
+use crate::contact::PairOutput;
+use crate::forces::{self, PairContext, ParticlePiece, SharedF64};
+use crate::integrator;
+use crate::neighbours;
+use crate::simulation::Simulation;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// Why a region ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Exit {
+    /// All steps done.
+    Done,
+    /// Pass 1 of the next step is done and the list must be rebuilt before pass 2.
+    Rebuild,
+    /// The last step left a non-finite velocity or spin.
+    NonFinite,
+}
+
+/// What a region did: steps completed, why it stopped, and the box after the last completed
+/// step (for [`Exit::Rebuild`], before the interrupted one).
+#[derive(Clone, Debug)]
+pub struct Region {
+    pub steps: u64,
+    pub exit: Exit,
+    pub boundary: LeesEdwards,
+}
+
+/// A reusable barrier for a fixed number of threads that spins (then yields, so that an
+/// oversubscribed machine still progresses). If a thread panics inside a region, the others
+/// panic at their next wait instead of spinning forever.
+pub struct SpinBarrier {
+    parties: usize,
+    arrived: AtomicUsize,
+    generation: AtomicUsize,
+    poisoned: AtomicBool,
+}
+
+impl SpinBarrier {
+    pub fn new(parties: usize) -> Self {
+        SpinBarrier { parties, arrived: AtomicUsize::new(0), generation: AtomicUsize::new(0), poisoned: AtomicBool::new(false) }
+    }
+
+    /// Wait until all parties have called `wait`; writes before it are visible after it.
+    pub fn wait(&self) {
+        if self.parties <= 1 {
+            return;
+        }
+        let generation = self.generation.load(Ordering::Acquire);
+        if self.arrived.fetch_add(1, Ordering::AcqRel) + 1 == self.parties {
+            self.arrived.store(0, Ordering::Relaxed);
+            self.generation.fetch_add(1, Ordering::Release);
+            return;
+        }
+        let mut spins = 0u32;
+        while self.generation.load(Ordering::Acquire) == generation {
+            if self.poisoned.load(Ordering::Relaxed) {
+                panic!("another thread of the parallel region panicked");
+            }
+            if spins < 20_000 {
+                std::hint::spin_loop();
+                spins += 1;
+            } else {
+                std::thread::yield_now();
+            }
+        }
+    }
+}
+
+/// Poisons the barrier when its thread unwinds.
+struct PoisonOnPanic<'a>(&'a SpinBarrier);
+
+impl Drop for PoisonOnPanic<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.poisoned.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+/// Run up to `steps` steps of `sim` on `threads` threads. With `resume_mid`, the first step's
+/// pass 1 was done before the caller rebuilt the list (and advanced the box, unless
+/// `lammps_tilt_lag`): the region starts it at pass 2. The caller updates `sim.step`,
+/// `sim.time` and `sim.boundary` from the result.
+pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: bool) -> Region {
+    let threads = threads.max(1);
+    let n = sim.particles.len();
+    let m = sim.list.len();
+    sim.pair_forces.resize(m, PairOutput::default());
+    let mut spring = std::mem::take(&mut sim.list.spring);
+    let mut work = std::mem::take(&mut sim.list.work);
+    work.resize(n);
+    let list = &sim.list;
+    // thread t: particles [t piece, (t + 1) piece), and the pairs whose i lies there
+    let piece_len = n.div_ceil(threads).max(1);
+    let first_pair = |a: usize| list.i.partition_point(|&i| (i as usize) < a);
+    let pair_ranges: Vec<std::ops::Range<usize>> = (0..threads).map(|t| first_pair(t * piece_len)..first_pair((t + 1) * piece_len)).collect();
+    if threads > 1 {
+        work.targets.prepare(list, n, piece_len);
+    }
+    let (kin, targets) = (&work.kin[..], &work.targets);
+    let (halo_start, slots): (&[u32], &[SharedF64]) = if threads > 1 { (&targets.halo_start, &targets.slots) } else { (&[], &[]) };
+    let (law, dt, lag) = (sim.law, sim.dt, sim.lammps_tilt_lag);
+    let start_box = sim.boundary.clone();
+    let reference_xy = (list.x0.len() == n).then_some((&list.x0[..], &list.y0[..], list.offset0));
+    let (r_list, skin) = (list.r_list, list.skin);
+
+    let mut particle_pieces = ParticlePiece::split(&mut sim.particles, piece_len);
+    while particle_pieces.len() < threads {
+        particle_pieces.push(ParticlePiece::empty(n));
+    }
+    let mut pair_pieces = Vec::with_capacity(threads);
+    let (mut springs_rest, mut record_rest) = (&mut spring[..], &mut sim.pair_forces[..]);
+    for r in &pair_ranges {
+        let (s, s_rest) = springs_rest.split_at_mut(r.len());
+        let (o, o_rest) = record_rest.split_at_mut(r.len());
+        let code: &[[u32; 2]] = if threads > 1 { &targets.code[r.clone()] } else { &[] };
+        pair_pieces.push((r.clone(), s, o, code));
+        (springs_rest, record_rest) = (s_rest, o_rest);
+    }
+
+    let barrier = SpinBarrier::new(threads);
+    let max_u2: Vec<SharedF64> = (0..threads).map(|_| SharedF64::default()).collect();
+    let finite: Vec<AtomicBool> = (0..threads).map(|_| AtomicBool::new(true)).collect();
+
+    type Pairs<'a> = (std::ops::Range<usize>, &'a mut [[f64; 2]], &'a mut [PairOutput], &'a [[u32; 2]]);
+    let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs| -> Region {
+        let _guard = PoisonOnPanic(&barrier);
+        let advanced = |b: &LeesEdwards| {
+            let mut next = b.clone();
+            next.advance(dt);
+            next
+        };
+        let mut b = start_box.clone();
+        let mut mid = resume_mid;
+        let mut done = 0;
+        while done < steps {
+            let (forces_box, next_box) = if mid {
+                // the list was rebuilt (particles sorted, wrapped): refresh the records
+                piece.store_kinematics(kin);
+                barrier.wait();
+                let next = if lag { advanced(&b) } else { b.clone() };
+                (b.clone(), next)
+            } else {
+                let next = advanced(&b);
+                let list_box = if lag { b.clone() } else { next.clone() };
+                let reference = reference_xy.map(|(x0, y0, offset0)| (x0, y0, (list_box.offset - offset0) / list_box.ly));
+                max_u2[k].set(integrator::first_half_piece(&mut piece, dt, reference, kin));
+                barrier.wait();
+                let u2 = max_u2.iter().map(SharedF64::get).fold(0.0, f64::max);
+                if reference.is_none_or(|(_, _, dgamma)| neighbours::rebuild_due(u2, dgamma, r_list, skin)) {
+                    return Region { steps: done, exit: Exit::Rebuild, boundary: b };
+                }
+                (list_box, next)
+            };
+            // the per-pair results are kept for the last step (what measurements read)
+            let last = done + 1 == steps;
+            let ctx = PairContext::new(list, &forces_box, &law, dt, true);
+            piece.clear_forces();
+            let record: &mut [PairOutput] = if last { &mut record[..] } else { &mut [] };
+            forces::pair_piece(&ctx, kin, range.clone(), springs, &mut piece.accumulator(code, slots), record);
+            barrier.wait();
+            finite[k].store(piece.gather_and_kick(halo_start, slots, dt, true), Ordering::Relaxed);
+            barrier.wait();
+            done += 1;
+            b = next_box;
+            mid = false;
+            if finite.iter().any(|f| !f.load(Ordering::Relaxed)) {
+                return Region { steps: done, exit: Exit::NonFinite, boundary: b };
+            }
+        }
+        Region { steps: done, exit: Exit::Done, boundary: b }
+    };
+
+    let mut particle_pieces = particle_pieces.into_iter();
+    let mut pair_pieces = pair_pieces.into_iter();
+    let first = (particle_pieces.next(), pair_pieces.next());
+    let result = std::thread::scope(|s| {
+        let worker = &worker;
+        let helpers: Vec<_> = (1..threads)
+            .zip(particle_pieces.zip(pair_pieces))
+            .map(|(k, (piece, pairs))| s.spawn(move || worker(k, piece, pairs)))
+            .collect();
+        let (Some(piece), Some(pairs)) = first else { unreachable!("at least one piece per thread") };
+        let mine = worker(0, piece, pairs);
+        for h in helpers {
+            let theirs = h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+            debug_assert_eq!((theirs.steps, theirs.exit), (mine.steps, mine.exit));
+        }
+        mine
+    });
+    sim.list.spring = spring;
+    sim.list.work = work;
+    result
+}
