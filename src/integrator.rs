@@ -39,27 +39,25 @@ pub fn second_half(p: &mut Particles, dt: f64) {
     }
 }
 
-/// [`first_half`] on one thread's piece, fused with the neighbour-list displacement measure
+/// [`first_half`] on one thread's piece (with its [`crate::forces::kick_factors`]), fused with the neighbour-list displacement measure
 /// and the store of the kinematics records the pair pass reads: after the drift, returns
 /// max_k |u_k|^2 with u = r - r0 - dgamma y0 e_x (see [`crate::neighbours`]) over the piece,
 /// or 0 when `reference` is None. Same arithmetic as `first_half` followed by
 /// `PairList::needs_rebuild`; max is order-independent, so any cut into pieces agrees.
 pub fn first_half_piece(p: &mut ParticlePiece, dt: f64, reference: Option<(&[f64], &[f64], f64)>, kin: &[Kinematics]) -> f64 {
     let k = p.len();
-    let dtf = 0.5 * dt;
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
     let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
-    let (mass, inf, rad, role) = (&p.mass[..k], &p.inertia_factor[..k], &p.radius[..k], &p.role[..k]);
+    let (role, factors) = (&p.role[..k], &p.kick[..k]);
     for q in 0..k {
         if role[q] != Role::Bulk {
             continue;
         }
-        let dtfm = dtf / mass[q];
+        let [dtfm, dtirotate] = factors[q];
         vx[q] += dtfm * fx[q];
         vy[q] += dtfm * fy[q];
         x[q] += dt * vx[q];
         y[q] += dt * vy[q];
-        let dtirotate = (dtf / inf[q]) / (rad[q] * rad[q] * mass[q]);
         om[q] += dtirotate * tq[q];
     }
     p.store_kinematics(kin);

@@ -107,35 +107,38 @@ impl PairList {
 
     /// Wrap particles into the box, then build the list and carry the springs over.
     pub fn rebuild(&mut self, p: &mut Particles, b: &mut LeesEdwards) {
-        let old = self.springs_by_id(p);
+        let (old_i, old_j, old_spring) = (std::mem::take(&mut self.i), std::mem::take(&mut self.j), std::mem::take(&mut self.spring));
         b.wrap_all(&mut p.x, &mut p.y, &mut p.vx);
         b.wrap_offset();
         self.r_list = 2.0 * p.max_radius() + self.skin;
-        self.i.clear();
-        self.j.clear();
         self.image_x.clear();
         self.image_y.clear();
         let ncx = (b.lx / self.r_list).floor() as usize;
         let ncy = (b.ly / self.r_list).floor() as usize;
+        let mut order = None;
         if ncx >= 3 && ncy >= 3 {
             if self.sort_particles {
-                sort_by_cell(p, b, ncx, ncy);
+                order = sort_by_cell(p, b, ncx, ncy);
             }
-            self.build_cells(p, b, ncx, ncy);
+            self.build_cells(p, b, ncx, ncy, self.sort_particles);
         } else {
             self.build_brute_force(p, b);
         }
-        self.spring = old.carry(&self.i, &self.j, &p.id);
+        // old index -> new index (the sort's inverse)
+        let new_index = order.map(|order| {
+            let mut inv = vec![0u32; order.len()];
+            for (k, &o) in order.iter().enumerate() {
+                inv[o] = k as u32;
+            }
+            inv
+        });
+        let old = SpringsByIndex::new(&old_i, &old_j, &old_spring, new_index.as_deref(), p.len());
+        self.spring = old.carry(&self.i, &self.j);
         self.build_incidence(p.len());
         self.x0 = p.x.clone();
         self.y0 = p.y.clone();
         self.offset0 = b.offset;
         self.builds += 1;
-    }
-
-    /// The nonzero springs by particle id, to carry over a build.
-    fn springs_by_id(&self, p: &Particles) -> SpringsById {
-        SpringsById::new(&self.i, &self.j, &self.spring, &p.id)
     }
 
     fn push_if_near(&mut self, p: &Particles, b: &LeesEdwards, a: usize, c: usize) {
@@ -164,29 +167,33 @@ impl PairList {
         }
     }
 
-    fn build_cells(&mut self, p: &Particles, b: &LeesEdwards, ncx: usize, ncy: usize) {
-        let (wx, wy) = (b.lx / ncx as f64, b.ly / ncy as f64);
-        let cell_x = |x: f64| ((x / wx).floor() as isize).rem_euclid(ncx as isize) as usize;
-        let cell_y = |y: f64| ((y / wy).floor() as isize).clamp(0, ncy as isize - 1) as usize;
-        // counting sort of particles into cells
+    /// The cell list search. With `sorted` (the particles are in [`cell_key`] order, as
+    /// [`sort_by_cell`] leaves them) a cell's particles are one index range; otherwise they
+    /// are found through a counting sort. Either way each particle a meets its neighbours m > a
+    /// in the same order: rows below to above, columns left to right, m ascending.
+    fn build_cells(&mut self, p: &Particles, b: &LeesEdwards, ncx: usize, ncy: usize, sorted: bool) {
+        let (wx, _) = (b.lx / ncx as f64, b.ly / ncy as f64);
+        let keys: Vec<u32> = (0..p.len()).map(|k| cell_key(p.x[k], p.y[k], b, ncx, ncy)).collect();
         let mut start = vec![0u32; ncx * ncy + 1];
-        let cell_of: Vec<usize> = (0..p.len())
-            .map(|k| cell_y(p.y[k]) * ncx + cell_x(p.x[k]))
-            .collect();
-        for &c in &cell_of {
-            start[c + 1] += 1;
+        for &c in &keys {
+            start[c as usize + 1] += 1;
         }
         for c in 0..ncx * ncy {
             start[c + 1] += start[c];
         }
-        let mut fill = start.clone();
-        let mut members = vec![0u32; p.len()];
-        for (k, &c) in cell_of.iter().enumerate() {
-            members[fill[c] as usize] = k as u32;
-            fill[c] += 1;
-        }
+        let members = if sorted {
+            Vec::new()
+        } else {
+            let mut fill = start.clone();
+            let mut members = vec![0u32; p.len()];
+            for (k, &c) in keys.iter().enumerate() {
+                members[fill[c as usize] as usize] = k as u32;
+                fill[c as usize] += 1;
+            }
+            members
+        };
         for a in 0..p.len() {
-            let cy = cell_y(p.y[a]) as isize;
+            let cy = (keys[a] as usize / ncx) as isize;
             for dyc in -1isize..=1 {
                 let mut row = cy + dyc;
                 // j's image across y sits at x_j + n_y offset: search around x_a - n_y offset
@@ -207,17 +214,29 @@ impl PairList {
                 let xc = p.x[a] - ny * b.offset;
                 let first = ((xc - self.r_list) / wx).floor() as isize;
                 let last = ((xc + self.r_list) / wx).floor() as isize;
-                for cx in first..=last {
-                    let c = row as usize * ncx + cx.rem_euclid(ncx as isize) as usize;
+                // the column wrapped into the box and its image number, stepped along (one
+                // integer division per row, not per cell)
+                let (mut column, mut nx) = (first.rem_euclid(ncx as isize) as usize, first.div_euclid(ncx as isize) as i32);
+                for _ in first..=last {
+                    let c = serpentine(row as usize, column, ncx);
                     // the cell's image: its particles' images near a are shifted by this
-                    let im = Image { nx: cx.div_euclid(ncx as isize) as i32, ny: ny as i32 };
+                    let im = Image { nx, ny: ny as i32 };
                     let (sx, sy) = b.shift(im);
-                    for &m in &members[start[c] as usize..start[c + 1] as usize] {
-                        let m = m as usize;
-                        if m > a {
-                            let (dx, dy) = (p.x[a] - p.x[m] - sx, p.y[a] - p.y[m] - sy);
-                            self.push_if_within(p, a, m, dx, dy, im);
-                        }
+                    column += 1;
+                    if column == ncx {
+                        (column, nx) = (0, nx + 1);
+                    }
+                    let (from, to) = (start[c] as usize, start[c + 1] as usize);
+                    let mut near = |m: usize| {
+                        let (dx, dy) = (p.x[a] - p.x[m] - sx, p.y[a] - p.y[m] - sy);
+                        self.push_if_within(p, a, m, dx, dy, im);
+                    };
+                    // a cell's particles in increasing index order: those above a are a suffix
+                    if sorted {
+                        (from.max(a + 1)..to).for_each(&mut near);
+                    } else {
+                        let cell = &members[from..to];
+                        cell[cell.partition_point(|&m| m as usize <= a)..].iter().for_each(|&m| near(m as usize));
                     }
                 }
             }
@@ -248,26 +267,28 @@ impl PairList {
     }
 }
 
-/// The nonzero springs of a list by particle id, oriented from the smaller id to the larger:
-/// for id k, the entries `other[start[k]..start[k + 1]]` with their springs (a counting sort,
-/// no hashing; a disk has a handful of contacts).
-struct SpringsById {
+/// The nonzero springs of the previous list, by the particles' new indices (a particle keeps
+/// its identity through the sort, so its springs follow it), oriented from the smaller index
+/// to the larger: for index k, the entries `other[start[k]..start[k + 1]]` with their springs
+/// (a counting sort, no hashing; a disk has a handful of contacts).
+struct SpringsByIndex {
     start: Vec<u32>,
     other: Vec<u32>,
     spring: Vec<[f64; 2]>,
 }
 
-impl SpringsById {
-    fn new(li: &[u32], lj: &[u32], springs: &[[f64; 2]], id: &[u32]) -> Self {
-        let n = id.iter().max().map_or(0, |&m| m as usize + 1);
+impl SpringsByIndex {
+    /// From the old pairs (old indices) and the map old index -> new index (None: unchanged).
+    fn new(li: &[u32], lj: &[u32], springs: &[[f64; 2]], new_index: Option<&[u32]>, n: usize) -> Self {
+        let index = |a: u32| new_index.map_or(a, |m| m[a as usize]);
         let key = |k: usize| {
-            let (ia, ja) = (id[li[k] as usize], id[lj[k] as usize]);
+            let (a, c) = (index(li[k]), index(lj[k]));
             let s = springs[k];
-            if ia < ja { (ia, ja, s) } else { (ja, ia, [-s[0], -s[1]]) }
+            if a < c { (a, c, s) } else { (c, a, [-s[0], -s[1]]) }
         };
-        let live = |k: usize| springs[k] != [0.0, 0.0];
+        let live: Vec<usize> = (0..springs.len().min(li.len())).filter(|&k| springs[k] != [0.0, 0.0]).collect();
         let mut start = vec![0u32; n + 1];
-        for k in (0..springs.len()).filter(|&k| live(k)) {
+        for &k in &live {
             start[key(k).0 as usize + 1] += 1;
         }
         for k in 0..n {
@@ -276,26 +297,25 @@ impl SpringsById {
         let total = start[n] as usize;
         let (mut other, mut spring) = (vec![0u32; total], vec![[0.0; 2]; total]);
         let mut fill = start.clone();
-        for k in (0..springs.len()).filter(|&k| live(k)) {
+        for &k in &live {
             let (lo, hi, s) = key(k);
             let at = fill[lo as usize] as usize;
             other[at] = hi;
             spring[at] = s;
             fill[lo as usize] += 1;
         }
-        SpringsById { start, other, spring }
+        SpringsByIndex { start, other, spring }
     }
 
-    /// The springs of the pairs (i, j) (particle indices; ids from `id`), oriented i-j; zero
-    /// for a pair without one.
-    fn carry(&self, li: &[u32], lj: &[u32], id: &[u32]) -> Vec<[f64; 2]> {
+    /// The springs of the new pairs (i, j), oriented i-j; zero for a pair without one.
+    fn carry(&self, li: &[u32], lj: &[u32]) -> Vec<[f64; 2]> {
         (0..li.len())
             .map(|k| {
-                let (ia, ja) = (id[li[k] as usize], id[lj[k] as usize]);
-                let (lo, hi) = (ia.min(ja), ia.max(ja));
-                let Some(r) = self.start.get(lo as usize..lo as usize + 2) else { return [0.0, 0.0] };
+                let (a, c) = (li[k], lj[k]);
+                let (lo, hi) = (a.min(c), a.max(c));
+                let r = &self.start[lo as usize..lo as usize + 2];
                 match (r[0] as usize..r[1] as usize).find(|&e| self.other[e] == hi) {
-                    Some(e) if ia < ja => self.spring[e],
+                    Some(e) if a < c => self.spring[e],
                     Some(e) => [-self.spring[e][0], -self.spring[e][1]],
                     None => [0.0, 0.0],
                 }
@@ -309,21 +329,38 @@ pub fn rebuild_due(max_u2: f64, dgamma: f64, r_list: f64, skin: f64) -> bool {
     2.0 * max_u2.sqrt() + dgamma.abs() * r_list > skin
 }
 
-/// Stable reorder of the particles by the cell (row-major) that holds them.
-fn sort_by_cell(p: &mut Particles, b: &LeesEdwards, ncx: usize, ncy: usize) {
-    let (wx, wy) = (b.lx / ncx as f64, b.ly / ncy as f64);
-    let key: Vec<usize> = (0..p.len())
-        .map(|k| {
-            let cx = ((p.x[k] / wx).floor() as usize).min(ncx - 1);
-            let cy = ((p.y[k] / wy).floor() as usize).min(ncy - 1);
-            // serpentine rows keep consecutive cells adjacent
-            let cx = if cy % 2 == 0 { cx } else { ncx - 1 - cx };
-            cy * ncx + cx
-        })
-        .collect();
-    let mut order: Vec<usize> = (0..p.len()).collect();
-    order.sort_by_key(|&k| key[k]);
-    if order.iter().enumerate().any(|(a, &k)| a != k) {
-        p.permute(&order);
+/// The cell of a (wrapped) position, numbered row by row in serpentine order (odd rows run
+/// right to left) so that consecutive cells are adjacent.
+fn cell_key(x: f64, y: f64, b: &LeesEdwards, ncx: usize, ncy: usize) -> u32 {
+    let cx = ((x / (b.lx / ncx as f64)).floor() as usize).min(ncx - 1);
+    let cy = ((y / (b.ly / ncy as f64)).floor() as usize).min(ncy - 1);
+    serpentine(cy, cx, ncx) as u32
+}
+
+fn serpentine(row: usize, column: usize, ncx: usize) -> usize {
+    row * ncx + if row % 2 == 0 { column } else { ncx - 1 - column }
+}
+
+/// Stable reorder of the particles by the cell (serpentine, [`cell_key`]) that holds them, by a
+/// counting sort; returns the order applied (new index k holds old particle order[k]), or
+/// None if it was the identity.
+fn sort_by_cell(p: &mut Particles, b: &LeesEdwards, ncx: usize, ncy: usize) -> Option<Vec<usize>> {
+    let key: Vec<u32> = (0..p.len()).map(|k| cell_key(p.x[k], p.y[k], b, ncx, ncy)).collect();
+    let mut start = vec![0usize; ncx * ncy + 1];
+    for &c in &key {
+        start[c as usize + 1] += 1;
     }
+    for c in 0..ncx * ncy {
+        start[c + 1] += start[c];
+    }
+    let mut order = vec![0usize; p.len()];
+    for (k, &c) in key.iter().enumerate() {
+        order[start[c as usize]] = k;
+        start[c as usize] += 1;
+    }
+    if order.iter().enumerate().all(|(a, &k)| a == k) {
+        return None;
+    }
+    p.permute(&order);
+    Some(order)
 }

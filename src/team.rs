@@ -122,7 +122,9 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let reference_xy = (list.x0.len() == n).then_some((&list.x0[..], &list.y0[..], list.offset0));
     let (r_list, skin) = (list.r_list, list.skin);
 
-    let mut particle_pieces = ParticlePiece::split(&mut sim.particles, piece_len);
+    let mut kick = std::mem::take(&mut work.kick);
+    forces::kick_factors(&sim.particles, dt, &mut kick);
+    let mut particle_pieces = ParticlePiece::split(&mut sim.particles, piece_len, &kick);
     while particle_pieces.len() < threads {
         particle_pieces.push(ParticlePiece::empty(n));
     }
@@ -177,7 +179,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             let record: &mut [PairOutput] = if last { &mut record[..] } else { &mut [] };
             forces::pair_piece(&ctx, kin, range.clone(), springs, &mut piece.accumulator(code, slots), record);
             barrier.wait();
-            finite[k].store(piece.gather_and_kick(halo_start, slots, dt, true), Ordering::Relaxed);
+            finite[k].store(piece.gather_and_kick(halo_start, slots, true), Ordering::Relaxed);
             barrier.wait();
             done += 1;
             b = next_box;
@@ -207,6 +209,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         mine
     });
     sim.list.spring = spring;
+    work.kick = kick;
     sim.list.work = work;
     result
 }
