@@ -292,6 +292,34 @@ impl Accumulator<'_> {
         self.add(ti, o.fx, o.fy, o.torque_i);
         self.add(tj, -o.fx, -o.fy, o.torque_j);
     }
+
+    /// [`Accumulator::add_pair`] for the `len` pairs of a block starting at pair `first` of
+    /// the pass, in pair order; without halo codes a straight scatter with one bounds check
+    /// per particle.
+    #[inline(always)]
+    fn add_block(&mut self, first: usize, li: &[u32], lj: &[u32], b: &Block, len: usize) {
+        let len = len.min(BLOCK);
+        let (li, lj) = (&li[..len], &lj[..len]);
+        if !self.code.is_empty() {
+            for q in 0..len {
+                let o = PairOutput { fx: b.fx[q], fy: b.fy[q], torque_i: b.ti[q], torque_j: b.tj[q], touching: true, sliding: false };
+                self.add_pair(first + q, li[q], lj[q], &o);
+            }
+            return;
+        }
+        let n = self.fx.len();
+        let (fx, fy, tq) = (&mut self.fx[..n], &mut self.fy[..n], &mut self.torque[..n]);
+        let base = self.base;
+        for q in 0..len {
+            let (i, j) = (li[q] as usize - base, lj[q] as usize - base);
+            fx[i] += b.fx[q];
+            fy[i] += b.fy[q];
+            tq[i] += b.ti[q];
+            fx[j] += -b.fx[q];
+            fy[j] += -b.fy[q];
+            tq[j] += b.tj[q];
+        }
+    }
 }
 
 /// The pair pass over pairs `range` (all with i in the accumulator's piece): the contact kernel
@@ -322,22 +350,22 @@ pub fn pair_piece(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<us
         let len = BLOCK.min(k - start);
         let s = start..start + len;
         frictional_block(c, kin, &mut b, &li[s.clone()], &lj[s.clone()], &imx[s.clone()], &imy[s.clone()], &mut springs[s.clone()]);
-        // 3: results onto the particles (and the record); the pairs that may slide through the
-        // exact kernel
+        // 3: the pairs that may slide through the exact kernel (rare), then every result onto
+        // its particles (and the record)
         for q in 0..len {
-            let o = if b.check[q] {
+            if b.check[q] {
                 let p = PairInput { dx: b.dx[q], dy: b.dy[q], dvx: b.dvx[q], dvy: b.dvy[q], omega_i: b.wi[q], omega_j: b.wj[q], radius_i: b.ri[q], radius_j: b.rj[q] };
                 let mut spring = [b.s0[q], b.s1[q]];
                 let o = contact::frictional(&c.law, &p, &mut spring, c.dt, c.advance_history);
                 springs[start + q] = spring;
-                o
-            } else {
-                PairOutput { fx: b.fx[q], fy: b.fy[q], torque_i: b.ti[q], torque_j: b.tj[q], touching: b.touching[q], sliding: false }
-            };
-            // a non-touching pair adds zeros: no branch (it would be unpredictable)
-            acc.add_pair(start + q, li[start + q], lj[start + q], &o);
-            if recording {
-                record[start + q] = o;
+                (b.fx[q], b.fy[q], b.ti[q], b.tj[q], b.check[q]) = (o.fx, o.fy, o.torque_i, o.torque_j, o.sliding);
+            }
+        }
+        acc.add_block(start, &li[s.clone()], &lj[s.clone()], &b, len);
+        if recording {
+            for q in 0..len {
+                // after the fix-up, check holds the sliding flag
+                record[start + q] = PairOutput { fx: b.fx[q], fy: b.fy[q], torque_i: b.ti[q], torque_j: b.tj[q], touching: b.touching[q], sliding: b.check[q] };
             }
         }
         start += len;

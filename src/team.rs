@@ -213,3 +213,48 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     sim.list.work = work;
     result
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::AtomicU64;
+
+    #[test]
+    fn barrier_orders_phases_across_threads() {
+        // each round every thread adds to its own counter, then after the barrier checks that
+        // all counters reached the round: a missing or early release would show a lag
+        let threads = 3;
+        let barrier = SpinBarrier::new(threads);
+        let counters: Vec<AtomicU64> = (0..threads).map(|_| AtomicU64::new(0)).collect();
+        std::thread::scope(|s| {
+            for k in 0..threads {
+                let (barrier, counters) = (&barrier, &counters);
+                s.spawn(move || {
+                    for round in 1..=2000u64 {
+                        counters[k].store(round, Ordering::Relaxed);
+                        barrier.wait();
+                        assert!(counters.iter().all(|c| c.load(Ordering::Relaxed) >= round));
+                        barrier.wait();
+                    }
+                });
+            }
+        });
+    }
+
+    #[test]
+    fn a_panicking_thread_releases_the_others() {
+        let barrier = SpinBarrier::new(2);
+        let outcome = std::thread::scope(|s| {
+            let waiter = s.spawn(|| {
+                let _guard = PoisonOnPanic(&barrier);
+                barrier.wait();
+            });
+            let failing = s.spawn(|| {
+                let _guard = PoisonOnPanic(&barrier);
+                panic!("deliberate");
+            });
+            (waiter.join().is_err(), failing.join().is_err())
+        });
+        assert_eq!(outcome, (true, true), "the waiter must panic instead of spinning forever");
+    }
+}

@@ -1,5 +1,5 @@
-//! The optimised step (fused passes, branch-free kernel and gather, parallel) must equal the
-//! straightforward one (`Simulation::step_reference`: serial separate passes,
+//! The optimised step (fused passes, blocked kernel, scatter with halo slots, multi-step
+//! parallel regions) must equal the straightforward one (`Simulation::step_reference`: serial separate passes,
 //! `contact::frictional_reference`, branchy gather) bit for bit, over sheared frictional runs
 //! with many list rebuilds, sliding contacts and Lees-Edwards crossings.
 
@@ -44,8 +44,9 @@ fn optimised_step_equals_reference_step_bit_for_bit() {
             for _ in 0..40 {
                 reference.step_reference().unwrap();
                 serial.step().unwrap();
-                pool.install(|| parallel.step().unwrap());
             }
+            // 40 steps in one call: parallel regions over many steps, ended by list builds
+            pool.install(|| parallel.run(40).unwrap());
             let r = bits(&reference);
             assert!(bits(&serial) == r, "mu {mu}: serial optimised differs at block {block}");
             assert!(bits(&parallel) == r, "mu {mu}: parallel optimised differs at block {block}");
