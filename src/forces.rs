@@ -226,8 +226,12 @@ impl<'a> PairContext<'a> {
 /// Pairs per stack block of the pair pass: small enough that the block's arrays stay in L1.
 pub const BLOCK: usize = 64;
 
-/// Stack arrays of one block: the pairs' inputs and results.
+/// Stack arrays of one block: the pairs (their index in the pass's range and their particles),
+/// inputs and results.
 struct Block {
+    q: [u32; BLOCK],
+    a: [u32; BLOCK],
+    c: [u32; BLOCK],
     dx: [f64; BLOCK],
     dy: [f64; BLOCK],
     dvx: [f64; BLOCK],
@@ -251,7 +255,7 @@ struct Block {
 impl Block {
     fn new() -> Self {
         let z = [0.0; BLOCK];
-        Block { dx: z, dy: z, dvx: z, dvy: z, wi: z, wj: z, ri: z, rj: z, s0: z, s1: z, n0: z, n1: z, fx: z, fy: z, ti: z, tj: z, touching: [false; BLOCK], check: [false; BLOCK] }
+        Block { q: [0; BLOCK], a: [0; BLOCK], c: [0; BLOCK], dx: z, dy: z, dvx: z, dvy: z, wi: z, wj: z, ri: z, rj: z, s0: z, s1: z, n0: z, n1: z, fx: z, fy: z, ti: z, tj: z, touching: [false; BLOCK], check: [false; BLOCK] }
     }
 }
 
@@ -293,79 +297,123 @@ impl Accumulator<'_> {
         self.add(tj, -o.fx, -o.fy, o.torque_j);
     }
 
-    /// [`Accumulator::add_pair`] for the `len` pairs of a block starting at pair `first` of
-    /// the pass, in pair order; without halo codes a straight scatter with one bounds check
-    /// per particle.
+    /// [`Accumulator::add_pair`] for the `len` pairs of a block, in pair order; without halo
+    /// codes a straight scatter with one bounds check per particle.
     #[inline(always)]
-    fn add_block(&mut self, first: usize, li: &[u32], lj: &[u32], b: &Block, len: usize) {
+    fn add_block(&mut self, b: &Block, len: usize) {
         let len = len.min(BLOCK);
-        let (li, lj) = (&li[..len], &lj[..len]);
         if !self.code.is_empty() {
-            for q in 0..len {
-                let o = PairOutput { fx: b.fx[q], fy: b.fy[q], torque_i: b.ti[q], torque_j: b.tj[q], touching: true, sliding: false };
-                self.add_pair(first + q, li[q], lj[q], &o);
+            for u in 0..len {
+                let o = PairOutput { fx: b.fx[u], fy: b.fy[u], torque_i: b.ti[u], torque_j: b.tj[u], touching: true, sliding: false };
+                self.add_pair(b.q[u] as usize, b.a[u], b.c[u], &o);
             }
             return;
         }
         let n = self.fx.len();
         let (fx, fy, tq) = (&mut self.fx[..n], &mut self.fy[..n], &mut self.torque[..n]);
         let base = self.base;
-        for q in 0..len {
-            let (i, j) = (li[q] as usize - base, lj[q] as usize - base);
-            fx[i] += b.fx[q];
-            fy[i] += b.fy[q];
-            tq[i] += b.ti[q];
-            fx[j] += -b.fx[q];
-            fy[j] += -b.fy[q];
-            tq[j] += b.tj[q];
+        for u in 0..len {
+            let (i, j) = (b.a[u] as usize - base, b.c[u] as usize - base);
+            fx[i] += b.fx[u];
+            fy[i] += b.fy[u];
+            tq[i] += b.ti[u];
+            fx[j] += -b.fx[u];
+            fy[j] += -b.fy[u];
+            tq[j] += b.tj[u];
+        }
+    }
+
+    /// Zero the halo slots of pair q of the pass (a pair left out of the pass adds nothing, so
+    /// its slots must hold zeros, which leave a sum unchanged).
+    fn clear_slots(&mut self, q: usize) {
+        if let Some(&codes) = self.code.get(q) {
+            for t in codes {
+                if t & SLOT != 0 {
+                    let s = 3 * (t & !SLOT) as usize;
+                    self.slots[s..s + 3].iter().for_each(|v| v.set(0.0));
+                }
+            }
         }
     }
 }
 
-/// The pair pass over pairs `range` (all with i in the accumulator's piece): the contact kernel
-/// on every pair, the springs (`springs`, the range's own) updated, the results added onto the
-/// particles ([`Accumulator`], whose force arrays the caller has zeroed), and, if `record` is
-/// not empty, each pair's result stored there.
-pub fn pair_piece(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<usize>, springs: &mut [[f64; 2]], acc: &mut Accumulator, record: &mut [PairOutput]) {
+/// The pairs of `range` that can touch before the particles have moved by the contact skin
+/// `skin` ([`crate::neighbours::rebuild_due`] with it): those with |r_ij| < a_i + a_j + skin, as
+/// indices into the range, ascending. The others do not touch until then, so the kernel would
+/// give them zero force and a zero spring: their springs are zeroed here and their halo slots
+/// cleared, and the pair pass may leave them out ([`pair_piece`] with a selection) without
+/// changing a bit.
+pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<usize>, skin: f64, springs: &mut [[f64; 2]], acc: &mut Accumulator, out: &mut Vec<u32>) {
     let k = range.len();
     let springs = &mut springs[..k];
     let (li, lj, imx, imy) = (&c.i[range.clone()], &c.j[range.clone()], &c.image_x[range.clone()], &c.image_y[range]);
+    out.clear();
+    for q in 0..k {
+        let p = pair_input(c, kin, li[q], lj[q], imx[q], imy[q]);
+        let cut = p.radius_i + p.radius_j + skin;
+        if p.dx * p.dx + p.dy * p.dy < cut * cut {
+            out.push(q as u32);
+        } else {
+            springs[q] = [0.0, 0.0];
+            acc.clear_slots(q);
+        }
+    }
+}
+
+/// The pair pass over the pairs of `range` (all with i in the accumulator's piece), or over
+/// those of `selection` (indices into the range, ascending; see [`contact_candidates`]): the
+/// contact kernel on each, the springs (`springs`, the range's own) updated, the results added
+/// onto the particles ([`Accumulator`], whose force arrays the caller has zeroed), and, if
+/// `record` is not empty, each pair's result stored there (the caller zeroes the rest).
+#[allow(clippy::too_many_arguments)]
+pub fn pair_piece(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<usize>, selection: Option<&[u32]>, springs: &mut [[f64; 2]], acc: &mut Accumulator, record: &mut [PairOutput]) {
+    let k = range.len();
+    let springs = &mut springs[..k];
     let recording = !record.is_empty();
     let record = if recording { &mut record[..k] } else { record };
-    if c.law.is_frictionless() {
-        for q in 0..k {
-            let input = pair_input(c, kin, li[q], lj[q], imx[q], imy[q]);
-            let o = contact::frictionless(&c.law, &input);
-            // every pair, touching or not: a halo slot must be written each step
-            acc.add_pair(q, li[q], lj[q], &o);
-            if recording {
-                record[q] = o;
-            }
-        }
-        return;
-    }
+    let count = selection.map_or(k, |s| s.len());
+    let pick = |u: usize| selection.map_or(u, |s| s[u] as usize);
     let mut b = Block::new();
     let mut start = 0;
-    while start < k {
-        let len = BLOCK.min(k - start);
-        let s = start..start + len;
-        frictional_block(c, kin, &mut b, &li[s.clone()], &lj[s.clone()], &imx[s.clone()], &imy[s.clone()], &mut springs[s.clone()]);
+    while start < count {
+        let len = BLOCK.min(count - start);
+        for u in 0..len {
+            let q = pick(start + u);
+            b.q[u] = q as u32;
+            b.a[u] = c.i[range.start + q];
+            b.c[u] = c.j[range.start + q];
+        }
+        if c.law.is_frictionless() {
+            for u in 0..len {
+                let q = b.q[u] as usize;
+                let input = pair_input(c, kin, b.a[u], b.c[u], c.image_x[range.start + q], c.image_y[range.start + q]);
+                let o = contact::frictionless(&c.law, &input);
+                // every pair, touching or not: a halo slot must be written each step
+                acc.add_pair(q, b.a[u], b.c[u], &o);
+                if recording {
+                    record[q] = o;
+                }
+            }
+            start += len;
+            continue;
+        }
+        frictional_block(c, kin, &mut b, range.start, springs, len);
         // 3: the pairs that may slide through the exact kernel (rare), then every result onto
         // its particles (and the record)
-        for q in 0..len {
-            if b.check[q] {
-                let p = PairInput { dx: b.dx[q], dy: b.dy[q], dvx: b.dvx[q], dvy: b.dvy[q], omega_i: b.wi[q], omega_j: b.wj[q], radius_i: b.ri[q], radius_j: b.rj[q] };
-                let mut spring = [b.s0[q], b.s1[q]];
+        for u in 0..len {
+            if b.check[u] {
+                let p = PairInput { dx: b.dx[u], dy: b.dy[u], dvx: b.dvx[u], dvy: b.dvy[u], omega_i: b.wi[u], omega_j: b.wj[u], radius_i: b.ri[u], radius_j: b.rj[u] };
+                let mut spring = [b.s0[u], b.s1[u]];
                 let o = contact::frictional(&c.law, &p, &mut spring, c.dt, c.advance_history);
-                springs[start + q] = spring;
-                (b.fx[q], b.fy[q], b.ti[q], b.tj[q], b.check[q]) = (o.fx, o.fy, o.torque_i, o.torque_j, o.sliding);
+                springs[b.q[u] as usize] = spring;
+                (b.fx[u], b.fy[u], b.ti[u], b.tj[u], b.check[u]) = (o.fx, o.fy, o.torque_i, o.torque_j, o.sliding);
             }
         }
-        acc.add_block(start, &li[s.clone()], &lj[s.clone()], &b, len);
+        acc.add_block(&b, len);
         if recording {
-            for q in 0..len {
+            for u in 0..len {
                 // after the fix-up, check holds the sliding flag
-                record[start + q] = PairOutput { fx: b.fx[q], fy: b.fy[q], torque_i: b.ti[q], torque_j: b.tj[q], touching: b.touching[q], sliding: b.check[q] };
+                record[b.q[u] as usize] = PairOutput { fx: b.fx[u], fy: b.fy[u], torque_i: b.ti[u], torque_j: b.tj[u], touching: b.touching[u], sliding: b.check[u] };
             }
         }
         start += len;
@@ -387,27 +435,27 @@ fn pair_input(c: &PairContext, kin: &[Kinematics], a: u32, b: u32, imx: f64, imy
     }
 }
 
-/// Steps 1 and 2 of one block of at most [`BLOCK`] frictional pairs: geometry, then the
-/// kernel; the springs of the pairs that stick (or do not touch) are updated.
+/// Steps 1 and 2 of one block of at most [`BLOCK`] frictional pairs (`b.q`, `b.a`, `b.c` set;
+/// `springs` are the pass range's, which starts at pair `first`): geometry, then the kernel;
+/// the springs of the pairs that stick (or do not touch) are updated.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, li: &[u32], lj: &[u32], imx: &[f64], imy: &[f64], springs: &mut [[f64; 2]]) {
-    let k = springs.len().min(BLOCK);
-    let (li, lj, imx, imy, springs) = (&li[..k], &lj[..k], &imx[..k], &imy[..k], &mut springs[..k]);
+fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, first: usize, springs: &mut [[f64; 2]], len: usize) {
+    let k = len.min(BLOCK);
     // 1: geometry of every pair into the block; no store address depends on a loaded value, so
     // the (cache-missing) loads of many pairs are in flight together
-    for q in 0..k {
-        let p = pair_input(c, kin, li[q], lj[q], imx[q], imy[q]);
-        b.dx[q] = p.dx;
-        b.dy[q] = p.dy;
-        b.dvx[q] = p.dvx;
-        b.dvy[q] = p.dvy;
-        b.wi[q] = p.omega_i;
-        b.wj[q] = p.omega_j;
-        b.ri[q] = p.radius_i;
-        b.rj[q] = p.radius_j;
-        b.s0[q] = springs[q][0];
-        b.s1[q] = springs[q][1];
+    for u in 0..k {
+        let q = b.q[u] as usize;
+        let p = pair_input(c, kin, b.a[u], b.c[u], c.image_x[first + q], c.image_y[first + q]);
+        b.dx[u] = p.dx;
+        b.dy[u] = p.dy;
+        b.dvx[u] = p.dvx;
+        b.dvy[u] = p.dvy;
+        b.wi[u] = p.omega_i;
+        b.wj[u] = p.omega_j;
+        b.ri[u] = p.radius_i;
+        b.rj[u] = p.radius_j;
+        b.s0[u] = springs[q][0];
+        b.s1[u] = springs[q][1];
     }
     // 2: the contact law on the whole block, straight-line code, non-touching pairs masked
     if c.advance_history {
@@ -415,8 +463,8 @@ fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, li: &[u3
     } else {
         sticking_kernel::<false>(&c.law, c.dt, b, k);
     }
-    for q in 0..k {
-        springs[q] = [b.n0[q], b.n1[q]];
+    for u in 0..k {
+        springs[b.q[u] as usize] = [b.n0[u], b.n1[u]];
     }
 }
 
@@ -656,7 +704,7 @@ pub fn compute(p: &mut Particles, b: &LeesEdwards, list: &mut PairList, law: &Co
     let ctx = PairContext::new(list, b, law, dt, advance_history);
     let mut piece = ParticlePiece::whole(p);
     piece.clear_forces();
-    pair_piece(&ctx, &work.kin, 0..m, &mut springs, &mut piece.accumulator(&[], &[]), out);
+    pair_piece(&ctx, &work.kin, 0..m, None, &mut springs, &mut piece.accumulator(&[], &[]), out);
     list.spring = springs;
     list.work = work;
 }

@@ -23,6 +23,12 @@ use crate::neighbours;
 use crate::simulation::Simulation;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
+/// The contact skin: each thread's pair pass covers only the listed pairs closer than
+/// a_i + a_j + CONTACT_SKIN ([`forces::contact_candidates`]), chosen again when the particles
+/// have moved enough to use it up (the list's criterion with this skin). The others cannot
+/// touch before then; leaving them out changes no bit. Chosen by measurement (README).
+pub const CONTACT_SKIN: f64 = 0.05;
+
 /// Why a region ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Exit {
@@ -140,6 +146,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
 
     let barrier = SpinBarrier::new(threads);
     let max_u2: Vec<SharedF64> = (0..threads).map(|_| SharedF64::default()).collect();
+    let max_s2: Vec<SharedF64> = (0..threads).map(|_| SharedF64::default()).collect();
     let finite: Vec<AtomicBool> = (0..threads).map(|_| AtomicBool::new(true)).collect();
 
     type Pairs<'a> = (std::ops::Range<usize>, &'a mut [[f64; 2]], &'a mut [PairOutput], &'a [[u32; 2]]);
@@ -153,31 +160,55 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         let mut b = start_box.clone();
         let mut mid = resume_mid;
         let mut done = 0;
+        // this thread's contact candidates, with the positions and offset they were chosen at
+        let (mut candidates, mut xs, mut ys, mut offset_s) = (Vec::new(), Vec::new(), Vec::new(), None::<f64>);
         while done < steps {
-            let (forces_box, next_box) = if mid {
+            let (forces_box, next_box, contact_u2) = if mid {
                 // the list was rebuilt (particles sorted, wrapped): refresh the records
                 piece.store_kinematics(kin);
                 barrier.wait();
                 let next = if lag { advanced(&b) } else { b.clone() };
-                (b.clone(), next)
+                (b.clone(), next, f64::INFINITY)
             } else {
                 let next = advanced(&b);
                 let list_box = if lag { b.clone() } else { next.clone() };
                 let reference = reference_xy.map(|(x0, y0, offset0)| (x0, y0, (list_box.offset - offset0) / list_box.ly));
                 max_u2[k].set(integrator::first_half_piece(&mut piece, dt, reference, kin));
+                let since_candidates = offset_s.map(|o| (&xs[..], &ys[..], (list_box.offset - o) / list_box.ly));
+                max_s2[k].set(since_candidates.map_or(f64::INFINITY, |r| integrator::max_displacement2(piece.x, piece.y, r)));
                 barrier.wait();
                 let u2 = max_u2.iter().map(SharedF64::get).fold(0.0, f64::max);
                 if reference.is_none_or(|(_, _, dgamma)| neighbours::rebuild_due(u2, dgamma, r_list, skin)) {
                     return Region { steps: done, exit: Exit::Rebuild, boundary: b };
                 }
-                (list_box, next)
+                let s2 = max_s2.iter().map(SharedF64::get).fold(0.0, f64::max);
+                let dgamma_s = offset_s.map_or(f64::INFINITY, |o| (list_box.offset - o) / list_box.ly);
+                let contact_u2 = if neighbours::rebuild_due(s2, dgamma_s, r_list, CONTACT_SKIN) { f64::INFINITY } else { s2 };
+                (list_box, next, contact_u2)
             };
             // the per-pair results are kept for the last step (what measurements read)
             let last = done + 1 == steps;
             let ctx = PairContext::new(list, &forces_box, &law, dt, true);
             piece.clear_forces();
-            let record: &mut [PairOutput] = if last { &mut record[..] } else { &mut [] };
-            forces::pair_piece(&ctx, kin, range.clone(), springs, &mut piece.accumulator(code, slots), record);
+            let mut acc = piece.accumulator(code, slots);
+            if contact_u2.is_infinite() {
+                // every thread decides alike (from the shared maxima): choose the candidates again
+                forces::contact_candidates(&ctx, kin, range.clone(), CONTACT_SKIN, springs, &mut acc, &mut candidates);
+                drop(acc);
+                xs.clear();
+                xs.extend_from_slice(piece.x);
+                ys.clear();
+                ys.extend_from_slice(piece.y);
+                offset_s = Some(forces_box.offset);
+                acc = piece.accumulator(code, slots);
+            }
+            let record: &mut [PairOutput] = if last {
+                record.fill(PairOutput::default());
+                &mut record[..]
+            } else {
+                &mut []
+            };
+            forces::pair_piece(&ctx, kin, range.clone(), Some(&candidates), springs, &mut acc, record);
             barrier.wait();
             finite[k].store(piece.gather_and_kick(halo_start, slots, true), Ordering::Relaxed);
             barrier.wait();
