@@ -100,7 +100,7 @@ impl Kinematics {
 pub struct PairWork {
     pub kin: Vec<Kinematics>,
     pub targets: Targets,
-    /// The kick factors of the current run (see [`kick_factors`]).
+    /// The kick factors of the current run (see [`ParticlePiece::set_kick_factors`]).
     pub kick: Vec<[f64; 2]>,
 }
 
@@ -552,18 +552,9 @@ pub struct ParticlePiece<'a> {
     pub inertia_factor: &'a [f64],
     pub radius: &'a [f64],
     pub role: &'a [Role],
-    /// Per particle, the half-kick factors (dt/2 / m, (dt/2 / (I/(m r^2))) / (r^2 m)) of
-    /// [`kick_factors`]; empty where the piece is not integrated.
-    pub kick: &'a [[f64; 2]],
-}
-
-/// The half-kick factors of velocity Verlet for every particle, dtf / m and
-/// (dtf / inertia factor) / (r^2 m) with dtf = dt/2 (LAMMPS `nve/sphere`): the same IEEE
-/// values the integrator would compute each step, computed once for a run of steps.
-pub fn kick_factors(p: &Particles, dt: f64, out: &mut Vec<[f64; 2]>) {
-    let dtf = 0.5 * dt;
-    out.clear();
-    out.extend((0..p.len()).map(|k| [dtf / p.mass[k], (dtf / p.inertia_factor[k]) / (p.radius[k] * p.radius[k] * p.mass[k])]));
+    /// Per particle, the half-kick factors (dt/2 / m, (dt/2 / (I/(m r^2))) / (r^2 m)), see
+    /// [`ParticlePiece::set_kick_factors`]; empty where the piece is not integrated.
+    pub kick: &'a mut [[f64; 2]],
 }
 
 impl<'a> ParticlePiece<'a> {
@@ -583,18 +574,30 @@ impl<'a> ParticlePiece<'a> {
             inertia_factor: &p.inertia_factor,
             radius: &p.radius,
             role: &p.role,
-            kick: &[],
+            kick: &mut [],
+        }
+    }
+
+    /// The half-kick factors of velocity Verlet for this piece's particles, dtf / m and
+    /// (dtf / inertia factor) / (r^2 m) with dtf = dt/2 (LAMMPS `nve/sphere`): the same IEEE
+    /// values the integrator would compute each step, computed once for a run of steps.
+    pub fn set_kick_factors(&mut self, dt: f64) {
+        let dtf = 0.5 * dt;
+        let k = self.len();
+        let (mass, inf, rad) = (&self.mass[..k], &self.inertia_factor[..k], &self.radius[..k]);
+        for (q, f) in self.kick[..k].iter_mut().enumerate() {
+            *f = [dtf / mass[q], (dtf / inf[q]) / (rad[q] * rad[q] * mass[q])];
         }
     }
 
     /// A piece of no particles at index `base`.
     pub fn empty(base: usize) -> Self {
-        ParticlePiece { base, x: &mut [], y: &mut [], vx: &mut [], vy: &mut [], omega: &mut [], fx: &mut [], fy: &mut [], torque: &mut [], mass: &[], inertia_factor: &[], radius: &[], role: &[], kick: &[] }
+        ParticlePiece { base, x: &mut [], y: &mut [], vx: &mut [], vy: &mut [], omega: &mut [], fx: &mut [], fy: &mut [], torque: &mut [], mass: &[], inertia_factor: &[], radius: &[], role: &[], kick: &mut [] }
     }
 
     /// Cut `p` into consecutive pieces of `len` particles (the last may be shorter), with
-    /// their kick factors (`kick`, one per particle, or empty).
-    pub fn split(p: &'a mut Particles, len: usize, kick: &'a [[f64; 2]]) -> Vec<Self> {
+    /// room for their kick factors (`kick`, one per particle, or empty).
+    pub fn split(p: &'a mut Particles, len: usize, kick: &'a mut [[f64; 2]]) -> Vec<Self> {
         let len = len.max(1);
         let n = p.len();
         let mut out = Vec::with_capacity(n.div_ceil(len));
@@ -622,7 +625,8 @@ impl<'a> ParticlePiece<'a> {
         let (i0, i1) = self.inertia_factor.split_at(k);
         let (r0, r1) = self.radius.split_at(k);
         let (o0, o1) = self.role.split_at(k);
-        let (k0, k1) = self.kick.split_at(k.min(self.kick.len()));
+        let at = k.min(self.kick.len());
+        let (k0, k1) = self.kick.split_at_mut(at);
         (
             ParticlePiece { base: self.base, x: x0, y: y0, vx: vx0, vy: vy0, omega: w0, fx: fx0, fy: fy0, torque: t0, mass: m0, inertia_factor: i0, radius: r0, role: o0, kick: k0 },
             ParticlePiece { base: self.base + k, x: x1, y: y1, vx: vx1, vy: vy1, omega: w1, fx: fx1, fy: fy1, torque: t1, mass: m1, inertia_factor: i1, radius: r1, role: o1, kick: k1 },
@@ -660,7 +664,7 @@ impl<'a> ParticlePiece<'a> {
 
     /// Pass 2, fused with the closing half kick of velocity Verlet: finish the halo particles'
     /// sums from their slots (`halo_start` empty when there are none), then (if `kick`, with
-    /// the piece's [`kick_factors`]) v += dt/2 F/m, omega += dt/2 T/I for bulk particles (the
+    /// the piece's kick factors) v += dt/2 F/m, omega += dt/2 T/I for bulk particles (the
     /// arithmetic of [`crate::integrator::second_half`]). Returns false if a velocity or spin is not finite.
     pub fn gather_and_kick(&mut self, halo_start: &[u32], slots: &[SharedF64], kick: bool) -> bool {
         let k = self.len();

@@ -39,7 +39,7 @@ pub fn second_half(p: &mut Particles, dt: f64) {
     }
 }
 
-/// [`first_half`] on one thread's piece (with its [`crate::forces::kick_factors`]), fused with the neighbour-list displacement measure
+/// [`first_half`] on one thread's piece (with its kick factors), fused with the neighbour-list displacement measure
 /// and the store of the kinematics records the pair pass reads: after the drift, returns
 /// max_k |u_k|^2 with u = r - r0 - dgamma y0 e_x (see [`crate::neighbours`]) over the piece,
 /// or 0 when `reference` is None. Same arithmetic as `first_half` followed by

@@ -129,8 +129,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let (r_list, skin) = (list.r_list, list.skin);
 
     let mut kick = std::mem::take(&mut work.kick);
-    forces::kick_factors(&sim.particles, dt, &mut kick);
-    let mut particle_pieces = ParticlePiece::split(&mut sim.particles, piece_len, &kick);
+    kick.resize(n, [0.0; 2]);
+    let mut particle_pieces = ParticlePiece::split(&mut sim.particles, piece_len, &mut kick);
     while particle_pieces.len() < threads {
         particle_pieces.push(ParticlePiece::empty(n));
     }
@@ -152,6 +152,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     type Pairs<'a> = (std::ops::Range<usize>, &'a mut [[f64; 2]], &'a mut [PairOutput], &'a [[u32; 2]]);
     let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs| -> Region {
         let _guard = PoisonOnPanic(&barrier);
+        piece.set_kick_factors(dt);
         let advanced = |b: &LeesEdwards| {
             let mut next = b.clone();
             next.advance(dt);
