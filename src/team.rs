@@ -66,6 +66,16 @@ impl SpinBarrier {
 
     /// Wait until all parties have called `wait`; writes before it are visible after it.
     pub fn wait(&self) {
+        self.wait_spinning(20_000);
+    }
+
+    /// As [`SpinBarrier::wait`], yielding the core from the start: for the wait until newly
+    /// started threads arrive, which the scheduler may have queued on the waiter's own core.
+    pub fn wait_yielding(&self) {
+        self.wait_spinning(0);
+    }
+
+    fn wait_spinning(&self, spin_limit: u32) {
         if self.parties <= 1 {
             return;
         }
@@ -80,7 +90,7 @@ impl SpinBarrier {
             if self.poisoned.load(Ordering::Relaxed) {
                 panic!("another thread of the parallel region panicked");
             }
-            if spins < 20_000 {
+            if spins < spin_limit {
                 std::hint::spin_loop();
                 spins += 1;
             } else {
@@ -153,6 +163,9 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs| -> Region {
         let _guard = PoisonOnPanic(&barrier);
         piece.set_kick_factors(dt);
+        // all threads running before the first spin wait (a new thread may wait in the queue of
+        // a spinning one's core for milliseconds)
+        barrier.wait_yielding();
         let advanced = |b: &LeesEdwards| {
             let mut next = b.clone();
             next.advance(dt);
