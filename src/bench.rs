@@ -454,9 +454,13 @@ pub fn accuracy(seed: u64) -> Result<Accuracy> {
             let mut sigma = Vec::new();
             let t = Instant::now();
             let steps = steps_for(strain_measure);
-            for k in 1..=steps {
-                sim.step()?;
-                if k % every == 0 {
+            let mut done = 0;
+            while done < steps {
+                // to the next sample in one run (one parallel region)
+                let chunk = (every - done % every).min(steps - done);
+                sim.run(chunk)?;
+                done += chunk;
+                if done % every == 0 {
                     sigma.push(measure::stress(&sim).shear());
                 }
             }

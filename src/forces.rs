@@ -28,11 +28,15 @@ use crate::neighbours::PairList;
 use crate::state::{Particles, Role};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Serial or multi-threaded execution of the same code ([`crate::team`]).
+/// Serial or multi-threaded execution of the same code ([`crate::team`]); the results are
+/// the same bits either way.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Execution {
     Serial,
+    /// The pool's threads where the job is large enough ([`Execution::threads_for`]).
     Parallel,
+    /// The pool's threads whatever the size (tests of the parallel path on small systems).
+    AllThreads,
 }
 
 impl Execution {
@@ -40,10 +44,34 @@ impl Execution {
     pub fn threads(self) -> usize {
         match self {
             Execution::Serial => 1,
-            Execution::Parallel => rayon::current_num_threads().max(1),
+            Execution::Parallel | Execution::AllThreads => rayon::current_num_threads().max(1),
+        }
+    }
+
+    /// Threads for `steps` steps of `n` particles: [`Execution::threads`], but one where a
+    /// second thread costs more than it saves (results do not depend on it): at least
+    /// [`MIN_PARTICLES_PER_THREAD`] particles per thread and [`MIN_PARALLEL_WORK`] atom-steps
+    /// per call, since starting the helper threads costs about 0.1 ms and the halo grows as the
+    /// pieces shrink.
+    pub fn threads_for(self, n: usize, steps: u64) -> usize {
+        if self == Execution::AllThreads {
+            return self.threads();
+        }
+        let most = (n / MIN_PARTICLES_PER_THREAD).max(1);
+        if (n as u64).saturating_mul(steps) < MIN_PARALLEL_WORK {
+            1
+        } else {
+            self.threads().min(most)
         }
     }
 }
+
+/// See [`Execution::threads_for`]: with N = 2000 two threads ran at 21-27 M atom-steps/s and
+/// one at 28-30 M (README, `fricjam bench --scaling`).
+pub const MIN_PARTICLES_PER_THREAD: usize = 2000;
+
+/// See [`Execution::threads_for`]: about 4 ms of work, forty times the start of a thread.
+pub const MIN_PARALLEL_WORK: u64 = 100_000;
 
 /// An f64 that several threads may write and read in a parallel region (each slot by one
 /// writer between two barriers). Relaxed atomic loads and stores are plain moves on x86 and
@@ -102,6 +130,20 @@ pub struct PairWork {
     pub targets: Targets,
     /// The kick factors of the current run (see [`ParticlePiece::set_kick_factors`]).
     pub kick: Vec<[f64; 2]>,
+    /// The threads' contact candidates, kept from one run to the next.
+    pub contact: ContactCandidates,
+}
+
+/// Each thread's contact candidates ([`contact_candidates`]) with the positions and box
+/// offset they were chosen at, valid for one list build and one cut into threads (`key`:
+/// build, threads, particles, pairs); whether they still hold is decided from the positions.
+#[derive(Clone, Debug, Default)]
+pub struct ContactCandidates {
+    pub key: (u64, usize, usize, usize),
+    pub lists: Vec<Vec<u32>>,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub offset: Option<f64>,
 }
 
 impl PairWork {
@@ -112,6 +154,8 @@ impl PairWork {
 
     pub fn heap_bytes(&self) -> usize {
         self.kin.capacity() * std::mem::size_of::<Kinematics>() + self.targets.heap_bytes() + self.kick.capacity() * 16
+            + (self.contact.x.capacity() + self.contact.y.capacity()) * 8
+            + self.contact.lists.iter().map(|l| l.capacity() * 4).sum::<usize>()
     }
 }
 

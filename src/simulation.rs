@@ -136,11 +136,11 @@ impl Simulation {
     }
 
     /// `steps` velocity-Verlet steps, in parallel regions of [`crate::team`] on
-    /// [`Execution::threads`] threads: the fused passes of [`Simulation::step_reference`],
+    /// [`Execution::threads_for`] threads: the fused passes of [`Simulation::step_reference`],
     /// bit for bit. Call it with many steps at once where possible: a region starts its helper
     /// threads once (tens of microseconds) and then runs step after step with spin barriers.
     pub fn run(&mut self, steps: u64) -> Result<()> {
-        let threads = self.execution.threads();
+        let threads = self.execution.threads_for(self.particles.len(), steps);
         let (mut left, mut mid) = (steps, false);
         while left > 0 {
             let region = team::run_region(self, left, threads, mid);

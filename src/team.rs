@@ -17,7 +17,7 @@
 
 use crate::boundary::LeesEdwards;
 use crate::contact::PairOutput;
-use crate::forces::{self, PairContext, ParticlePiece, SharedF64};
+use crate::forces::{self, ContactCandidates, PairContext, ParticlePiece, SharedF64};
 use crate::integrator;
 use crate::neighbours;
 use crate::simulation::Simulation;
@@ -145,6 +145,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         particle_pieces.push(ParticlePiece::empty(n));
     }
     let mut pair_pieces = Vec::with_capacity(threads);
+    let mut contact_pieces: Vec<(Vec<u32>, &mut [f64], &mut [f64])> = Vec::with_capacity(threads);
     let (mut springs_rest, mut record_rest) = (&mut spring[..], &mut sim.pair_forces[..]);
     for r in &pair_ranges {
         let (s, s_rest) = springs_rest.split_at_mut(r.len());
@@ -154,13 +155,31 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         (springs_rest, record_rest) = (s_rest, o_rest);
     }
 
+    // the contact candidates of the last run, if they were made for this list and cut
+    let mut contact = std::mem::take(&mut work.contact);
+    let key = (list.builds, threads, n, m);
+    if contact.key != key || contact.lists.len() != threads || contact.x.len() != n || contact.y.len() != n {
+        contact = ContactCandidates { key, lists: vec![Vec::new(); threads], x: vec![0.0; n], y: vec![0.0; n], offset: None };
+    }
+    let contact_offset = contact.offset;
+    let mut lists = std::mem::take(&mut contact.lists).into_iter();
+    let (mut x_rest, mut y_rest) = (&mut contact.x[..], &mut contact.y[..]);
+    for _ in 0..threads {
+        let len = piece_len.min(x_rest.len());
+        let (xs, xr) = std::mem::take(&mut x_rest).split_at_mut(len);
+        let (ys, yr) = std::mem::take(&mut y_rest).split_at_mut(len);
+        (x_rest, y_rest) = (xr, yr);
+        contact_pieces.push((lists.next().unwrap_or_default(), xs, ys));
+    }
+
     let barrier = SpinBarrier::new(threads);
     let max_u2: Vec<SharedF64> = (0..threads).map(|_| SharedF64::default()).collect();
     let max_s2: Vec<SharedF64> = (0..threads).map(|_| SharedF64::default()).collect();
     let finite: Vec<AtomicBool> = (0..threads).map(|_| AtomicBool::new(true)).collect();
 
     type Pairs<'a> = (std::ops::Range<usize>, &'a mut [[f64; 2]], &'a mut [PairOutput], &'a [[u32; 2]]);
-    let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs| -> Region {
+    type Contact<'a> = (Vec<u32>, &'a mut [f64], &'a mut [f64]);
+    let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs, (mut candidates, xs, ys): Contact| -> (Region, Vec<u32>, Option<f64>) {
         let _guard = PoisonOnPanic(&barrier);
         piece.set_kick_factors(dt);
         // all threads running before the first spin wait (a new thread may wait in the queue of
@@ -175,7 +194,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         let mut mid = resume_mid;
         let mut done = 0;
         // this thread's contact candidates, with the positions and offset they were chosen at
-        let (mut candidates, mut xs, mut ys, mut offset_s) = (Vec::new(), Vec::new(), Vec::new(), None::<f64>);
+        let mut offset_s = contact_offset;
         while done < steps {
             let (forces_box, next_box, contact_u2) = if mid {
                 // the list was rebuilt (particles sorted, wrapped): refresh the records
@@ -193,7 +212,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 barrier.wait();
                 let u2 = max_u2.iter().map(SharedF64::get).fold(0.0, f64::max);
                 if reference.is_none_or(|(_, _, dgamma)| neighbours::rebuild_due(u2, dgamma, r_list, skin)) {
-                    return Region { steps: done, exit: Exit::Rebuild, boundary: b };
+                    return (Region { steps: done, exit: Exit::Rebuild, boundary: b }, candidates, offset_s);
                 }
                 let s2 = max_s2.iter().map(SharedF64::get).fold(0.0, f64::max);
                 let dgamma_s = offset_s.map_or(f64::INFINITY, |o| (list_box.offset - o) / list_box.ly);
@@ -209,10 +228,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 // every thread decides alike (from the shared maxima): choose the candidates again
                 forces::contact_candidates(&ctx, kin, range.clone(), CONTACT_SKIN, springs, &mut acc, &mut candidates);
                 drop(acc);
-                xs.clear();
-                xs.extend_from_slice(piece.x);
-                ys.clear();
-                ys.extend_from_slice(piece.y);
+                xs.copy_from_slice(piece.x);
+                ys.copy_from_slice(piece.y);
                 offset_s = Some(forces_box.offset);
                 acc = piece.accumulator(code, slots);
             }
@@ -230,29 +247,35 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             b = next_box;
             mid = false;
             if finite.iter().any(|f| !f.load(Ordering::Relaxed)) {
-                return Region { steps: done, exit: Exit::NonFinite, boundary: b };
+                return (Region { steps: done, exit: Exit::NonFinite, boundary: b }, candidates, offset_s);
             }
         }
-        Region { steps: done, exit: Exit::Done, boundary: b }
+        (Region { steps: done, exit: Exit::Done, boundary: b }, candidates, offset_s)
     };
 
     let mut particle_pieces = particle_pieces.into_iter();
     let mut pair_pieces = pair_pieces.into_iter();
-    let first = (particle_pieces.next(), pair_pieces.next());
-    let result = std::thread::scope(|s| {
+    let mut contact_pieces = contact_pieces.into_iter();
+    let first = (particle_pieces.next(), pair_pieces.next(), contact_pieces.next());
+    let (result, lists, offset) = std::thread::scope(|s| {
         let worker = &worker;
         let helpers: Vec<_> = (1..threads)
-            .zip(particle_pieces.zip(pair_pieces))
-            .map(|(k, (piece, pairs))| s.spawn(move || worker(k, piece, pairs)))
+            .zip(particle_pieces.zip(pair_pieces).zip(contact_pieces))
+            .map(|(k, ((piece, pairs), cand))| s.spawn(move || worker(k, piece, pairs, cand)))
             .collect();
-        let (Some(piece), Some(pairs)) = first else { unreachable!("at least one piece per thread") };
-        let mine = worker(0, piece, pairs);
+        let (Some(piece), Some(pairs), Some(cand)) = first else { unreachable!("at least one piece per thread") };
+        let (mine, my_list, offset) = worker(0, piece, pairs, cand);
+        let mut lists = vec![my_list];
         for h in helpers {
-            let theirs = h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+            let (theirs, list, _) = h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
             debug_assert_eq!((theirs.steps, theirs.exit), (mine.steps, mine.exit));
+            lists.push(list);
         }
-        mine
+        (mine, lists, offset)
     });
+    contact.lists = lists;
+    contact.offset = offset;
+    work.contact = contact;
     sim.list.spring = spring;
     work.kick = kick;
     sim.list.work = work;

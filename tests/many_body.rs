@@ -77,7 +77,7 @@ fn serial_and_parallel_are_bit_identical_for_any_thread_count() {
     let reference = bits(&serial);
     for threads in [1, 2, 3, 7] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let mut par = base.clone().with_execution(Execution::Parallel);
+        let mut par = base.clone().with_execution(Execution::AllThreads);
         pool.install(|| par.run(200).unwrap());
         assert!(bits(&par) == reference, "{threads} threads differ from serial");
     }

@@ -37,7 +37,7 @@ fn optimised_step_equals_reference_step_bit_for_bit() {
         base.lammps_tilt_lag = lag;
         let mut reference = base.clone().with_execution(Execution::Serial);
         let mut serial = base.clone().with_execution(Execution::Serial);
-        let mut parallel = base.clone().with_execution(Execution::Parallel);
+        let mut parallel = base.clone().with_execution(Execution::AllThreads);
         let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
         let (mut sliding_seen, mut checked) = (0usize, 0usize);
         for block in 0..30 {
