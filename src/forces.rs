@@ -224,15 +224,6 @@ impl Targets {
     }
 }
 
-/// Copy particles [base, base + len) into their kinematics records.
-pub fn fill_kinematics(p: &Particles, kin: &[Kinematics], base: usize, len: usize) {
-    let r = base..base + len;
-    let (x, y, vx, vy, om, rad) = (&p.x[r.clone()], &p.y[r.clone()], &p.vx[r.clone()], &p.vy[r.clone()], &p.omega[r.clone()], &p.radius[r.clone()]);
-    for (q, k) in kin[r].iter().enumerate() {
-        k.store(x[q], y[q], vx[q], vy[q], om[q], rad[q]);
-    }
-}
-
 /// What the pair pass reads besides the kinematics: the list's pair arrays and the box.
 pub struct PairContext<'a> {
     pub i: &'a [u32],
@@ -747,10 +738,10 @@ pub fn compute(p: &mut Particles, b: &LeesEdwards, list: &mut PairList, law: &Co
     out.resize(m, PairOutput::default());
     let mut work = std::mem::take(&mut list.work);
     work.resize(n);
-    fill_kinematics(p, &work.kin, 0, n);
     let mut springs = std::mem::take(&mut list.spring);
     let ctx = PairContext::new(list, b, law, dt, advance_history);
     let mut piece = ParticlePiece::whole(p);
+    piece.store_kinematics(&work.kin);
     piece.clear_forces();
     pair_piece(&ctx, &work.kin, 0..m, None, &mut springs, &mut piece.accumulator(&[], &[]), out);
     list.spring = springs;

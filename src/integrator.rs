@@ -64,24 +64,10 @@ pub fn first_half_piece(p: &mut ParticlePiece, dt: f64, reference: Option<(&[f64
     match reference {
         Some((x0, y0, dgamma)) => {
             let r = p.base..p.base + k;
-            max_displacement2(p.x, p.y, (&x0[r.clone()], &y0[r], dgamma))
+            crate::neighbours::max_displacement2(p.x, p.y, (&x0[r.clone()], &y0[r], dgamma))
         }
         None => 0.0,
     }
-}
-
-/// max_k |u_k|^2 with u = r - r0 - dgamma y0 e_x (the non-affine displacement since r0, see
-/// [`crate::neighbours`]), over the positions (x, y) and references (x0, y0) given.
-pub fn max_displacement2(x: &[f64], y: &[f64], (x0, y0, dgamma): (&[f64], &[f64], f64)) -> f64 {
-    let k = x.len();
-    let (y, x0, y0) = (&y[..k], &x0[..k], &y0[..k]);
-    let mut max_u2: f64 = 0.0;
-    for q in 0..k {
-        let ux = x[q] - x0[q] - dgamma * y0[q];
-        let uy = y[q] - y0[q];
-        max_u2 = max_u2.max(ux * ux + uy * uy);
-    }
-    max_u2
 }
 
 /// Largest stable time step of the scheme above for a damped mode x'' = -w2 x - c x'

@@ -79,16 +79,10 @@ impl PairList {
 
     /// Does the displacement criterion ask for a rebuild?
     pub fn needs_rebuild(&self, p: &Particles, b: &LeesEdwards) -> bool {
-        let Some((x0, y0, dgamma)) = self.displacement_reference(p.len(), b) else {
+        let Some(reference) = self.displacement_reference(p.len(), b) else {
             return true;
         };
-        let mut max_u2: f64 = 0.0;
-        for k in 0..p.len() {
-            let ux = p.x[k] - x0[k] - dgamma * y0[k];
-            let uy = p.y[k] - y0[k];
-            max_u2 = max_u2.max(ux * ux + uy * uy);
-        }
-        self.rebuild_due(max_u2, dgamma)
+        self.rebuild_due(max_displacement2(&p.x, &p.y, reference), reference.2)
     }
 
     /// Positions at the last build and the strain since, dgamma = (offset - offset0) / L_y,
@@ -322,6 +316,20 @@ impl SpringsByIndex {
             })
             .collect()
     }
+}
+
+/// max_k |u_k|^2 with u = r - r0 - dgamma y0 e_x, the non-affine displacement since the
+/// reference positions (x0, y0) taken at strain offset dgamma ago (see the module header).
+pub fn max_displacement2(x: &[f64], y: &[f64], (x0, y0, dgamma): (&[f64], &[f64], f64)) -> f64 {
+    let k = x.len();
+    let (y, x0, y0) = (&y[..k], &x0[..k], &y0[..k]);
+    let mut max_u2: f64 = 0.0;
+    for q in 0..k {
+        let ux = x[q] - x0[q] - dgamma * y0[q];
+        let uy = y[q] - y0[q];
+        max_u2 = max_u2.max(ux * ux + uy * uy);
+    }
+    max_u2
 }
 
 /// The rebuild criterion 2 max|u| + |dgamma| r_list > skin, from max |u|^2.

@@ -208,7 +208,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 let reference = reference_xy.map(|(x0, y0, offset0)| (x0, y0, (list_box.offset - offset0) / list_box.ly));
                 max_u2[k].set(integrator::first_half_piece(&mut piece, dt, reference, kin));
                 let since_candidates = offset_s.map(|o| (&xs[..], &ys[..], (list_box.offset - o) / list_box.ly));
-                max_s2[k].set(since_candidates.map_or(f64::INFINITY, |r| integrator::max_displacement2(piece.x, piece.y, r)));
+                max_s2[k].set(since_candidates.map_or(f64::INFINITY, |r| neighbours::max_displacement2(piece.x, piece.y, r)));
                 barrier.wait();
                 let u2 = max_u2.iter().map(SharedF64::get).fold(0.0, f64::max);
                 if reference.is_none_or(|(_, _, dgamma)| neighbours::rebuild_due(u2, dgamma, r_list, skin)) {
