@@ -106,16 +106,10 @@ pub fn run_engine(sim: &mut Simulation, steps: u64) -> Result<EngineRun> {
     let mut sigma = Vec::with_capacity((steps / SAMPLE_EVERY) as usize + 1);
     let cpu0 = process_cpu_s();
     let t = Instant::now();
-    let mut done = 0;
-    while done < steps {
-        // run to the next sample (or the end) in one parallel region
-        let chunk = (SAMPLE_EVERY - done % SAMPLE_EVERY).min(steps - done);
-        sim.run(chunk)?;
-        done += chunk;
-        if done % SAMPLE_EVERY == 0 {
-            sigma.push(measure::stress(sim).shear());
-        }
-    }
+    sim.run_sampled(steps, SAMPLE_EVERY, |s| {
+        sigma.push(measure::stress(s).shear());
+        Ok(())
+    })?;
     let wall_s = t.elapsed().as_secs_f64();
     let cpu_s = process_cpu_s() - cpu0;
     let me = stats::mean_error(&sigma, stats_blocks(sigma.len()));
@@ -454,16 +448,10 @@ pub fn accuracy(seed: u64) -> Result<Accuracy> {
             let mut sigma = Vec::new();
             let t = Instant::now();
             let steps = steps_for(strain_measure);
-            let mut done = 0;
-            while done < steps {
-                // to the next sample in one run (one parallel region)
-                let chunk = (every - done % every).min(steps - done);
-                sim.run(chunk)?;
-                done += chunk;
-                if done % every == 0 {
-                    sigma.push(measure::stress(&sim).shear());
-                }
-            }
+            sim.run_sampled(steps, every, |s| {
+                sigma.push(measure::stress(s).shear());
+                Ok(())
+            })?;
             let speed = n as f64 * steps as f64 / t.elapsed().as_secs_f64();
             // a spin instability can grow without reaching infinity: bound the spin energy
             let e = measure::energies(&sim);

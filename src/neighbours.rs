@@ -111,10 +111,21 @@ impl PairList {
         let ncy = (b.ly / self.r_list).floor() as usize;
         let mut order = None;
         if ncx >= 3 && ncy >= 3 {
-            if self.sort_particles {
-                order = sort_by_cell(p, b, ncx, ncy);
-            }
-            self.build_cells(p, b, ncx, ncy, self.sort_particles);
+            let mut keys: Vec<u32> = (0..p.len()).map(|k| cell_key(p.x[k], p.y[k], b, ncx, ncy)).collect();
+            let (start, by_cell) = counting_sort(&keys, ncx * ncy);
+            let members = if self.sort_particles {
+                // stable reorder by cell: afterwards a cell's particles are one index range
+                if by_cell.iter().enumerate().any(|(a, &k)| a != k as usize) {
+                    let sorted: Vec<usize> = by_cell.iter().map(|&k| k as usize).collect();
+                    p.permute(&sorted);
+                    keys = sorted.iter().map(|&k| keys[k]).collect();
+                    order = Some(sorted);
+                }
+                None
+            } else {
+                Some(&by_cell[..])
+            };
+            self.build_cells(p, b, ncx, ncy, &keys, &start, members);
         } else {
             self.build_brute_force(p, b);
         }
@@ -161,31 +172,14 @@ impl PairList {
         }
     }
 
-    /// The cell list search. With `sorted` (the particles are in [`cell_key`] order, as
-    /// [`sort_by_cell`] leaves them) a cell's particles are one index range; otherwise they
-    /// are found through a counting sort. Either way each particle a meets its neighbours m > a
-    /// in the same order: rows below to above, columns left to right, m ascending.
-    fn build_cells(&mut self, p: &Particles, b: &LeesEdwards, ncx: usize, ncy: usize, sorted: bool) {
-        let (wx, _) = (b.lx / ncx as f64, b.ly / ncy as f64);
-        let keys: Vec<u32> = (0..p.len()).map(|k| cell_key(p.x[k], p.y[k], b, ncx, ncy)).collect();
-        let mut start = vec![0u32; ncx * ncy + 1];
-        for &c in &keys {
-            start[c as usize + 1] += 1;
-        }
-        for c in 0..ncx * ncy {
-            start[c + 1] += start[c];
-        }
-        let members = if sorted {
-            Vec::new()
-        } else {
-            let mut fill = start.clone();
-            let mut members = vec![0u32; p.len()];
-            for (k, &c) in keys.iter().enumerate() {
-                members[fill[c as usize] as usize] = k as u32;
-                fill[c as usize] += 1;
-            }
-            members
-        };
+    /// The cell list search, given each particle's [`cell_key`] and the cells' starts in the
+    /// particles ordered by cell. With `members` None the particles are in cell order (as the
+    /// sort leaves them), so a cell's particles are one index range; otherwise `members` lists
+    /// them by cell. Either way each particle a meets its neighbours m > a in the same order:
+    /// rows below to above, columns left to right, m ascending.
+    #[allow(clippy::too_many_arguments)]
+    fn build_cells(&mut self, p: &Particles, b: &LeesEdwards, ncx: usize, ncy: usize, keys: &[u32], start: &[u32], members: Option<&[u32]>) {
+        let wx = b.lx / ncx as f64;
         for a in 0..p.len() {
             let cy = (keys[a] as usize / ncx) as isize;
             for dyc in -1isize..=1 {
@@ -226,11 +220,12 @@ impl PairList {
                         self.push_if_within(p, a, m, dx, dy, im);
                     };
                     // a cell's particles in increasing index order: those above a are a suffix
-                    if sorted {
-                        (from.max(a + 1)..to).for_each(&mut near);
-                    } else {
-                        let cell = &members[from..to];
-                        cell[cell.partition_point(|&m| m as usize <= a)..].iter().for_each(|&m| near(m as usize));
+                    match members {
+                        None => (from.max(a + 1)..to).for_each(&mut near),
+                        Some(members) => {
+                            let cell = &members[from..to];
+                            cell[cell.partition_point(|&m| m as usize <= a)..].iter().for_each(|&m| near(m as usize));
+                        }
                     }
                 }
             }
@@ -281,23 +276,11 @@ impl SpringsByIndex {
             if a < c { (a, c, s) } else { (c, a, [-s[0], -s[1]]) }
         };
         let live: Vec<usize> = (0..springs.len().min(li.len())).filter(|&k| springs[k] != [0.0, 0.0]).collect();
-        let mut start = vec![0u32; n + 1];
-        for &k in &live {
-            start[key(k).0 as usize + 1] += 1;
-        }
-        for k in 0..n {
-            start[k + 1] += start[k];
-        }
-        let total = start[n] as usize;
-        let (mut other, mut spring) = (vec![0u32; total], vec![[0.0; 2]; total]);
-        let mut fill = start.clone();
-        for &k in &live {
-            let (lo, hi, s) = key(k);
-            let at = fill[lo as usize] as usize;
-            other[at] = hi;
-            spring[at] = s;
-            fill[lo as usize] += 1;
-        }
+        let keyed: Vec<(u32, u32, [f64; 2])> = live.iter().map(|&k| key(k)).collect();
+        let lows: Vec<u32> = keyed.iter().map(|e| e.0).collect();
+        let (start, order) = counting_sort(&lows, n);
+        let other = order.iter().map(|&e| keyed[e as usize].1).collect();
+        let spring = order.iter().map(|&e| keyed[e as usize].2).collect();
         SpringsByIndex { start, other, spring }
     }
 
@@ -349,26 +332,21 @@ fn serpentine(row: usize, column: usize, ncx: usize) -> usize {
     row * ncx + if row % 2 == 0 { column } else { ncx - 1 - column }
 }
 
-/// Stable reorder of the particles by the cell (serpentine, [`cell_key`]) that holds them, by a
-/// counting sort; returns the order applied (new index k holds old particle order[k]), or
-/// None if it was the identity.
-fn sort_by_cell(p: &mut Particles, b: &LeesEdwards, ncx: usize, ncy: usize) -> Option<Vec<usize>> {
-    let key: Vec<u32> = (0..p.len()).map(|k| cell_key(p.x[k], p.y[k], b, ncx, ncy)).collect();
-    let mut start = vec![0usize; ncx * ncy + 1];
-    for &c in &key {
+/// Stable counting sort of `keys` (each < `buckets`): the start of each bucket in sorted order
+/// (`buckets + 1` entries) and the items' indices in that order.
+fn counting_sort(keys: &[u32], buckets: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut start = vec![0u32; buckets + 1];
+    for &c in keys {
         start[c as usize + 1] += 1;
     }
-    for c in 0..ncx * ncy {
+    for c in 0..buckets {
         start[c + 1] += start[c];
     }
-    let mut order = vec![0usize; p.len()];
-    for (k, &c) in key.iter().enumerate() {
-        order[start[c as usize]] = k;
-        start[c as usize] += 1;
+    let mut fill = start.clone();
+    let mut order = vec![0u32; keys.len()];
+    for (k, &c) in keys.iter().enumerate() {
+        order[fill[c as usize] as usize] = k as u32;
+        fill[c as usize] += 1;
     }
-    if order.iter().enumerate().all(|(a, &k)| a == k) {
-        return None;
-    }
-    p.permute(&order);
-    Some(order)
+    (start, order)
 }

@@ -165,6 +165,22 @@ impl Simulation {
         Ok(())
     }
 
+    /// `steps` steps with `sample(self)` after every `every`-th, each stretch between samples
+    /// one [`Simulation::run`] (so one parallel region, not one per step).
+    pub fn run_sampled(&mut self, steps: u64, every: u64, mut sample: impl FnMut(&Simulation) -> Result<()>) -> Result<()> {
+        let every = every.max(1);
+        let mut done = 0;
+        while done < steps {
+            let chunk = (every - done % every).min(steps - done);
+            self.run(chunk)?;
+            done += chunk;
+            if done % every == 0 {
+                sample(self)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Change the imposed strain rate, shifting bulk velocities to the new streaming profile
     /// (SPEC section 3): without the shift the boundary's velocity jump changes at once while
     /// the bulk keeps the old profile, a shock that drives soft disks through each other.

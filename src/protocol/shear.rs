@@ -89,22 +89,16 @@ pub fn run(req: &ShearRequest) -> Result<ShearSummary> {
     let every = sample_interval(measure_steps);
     let (mut sigma, mut pressure, mut z, mut sliding, mut temp) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut k = 0;
-    while k < measure_steps {
-        // to the next sample in one run (one parallel region)
-        let chunk = (every - k % every).min(measure_steps - k);
-        sim.run(chunk)?;
-        k += chunk;
-        if k % every == 0 {
-            let s = measure::stress(&sim);
-            let c = measure::contacts(&sim);
-            sigma.push(s.shear());
-            pressure.push(s.pressure());
-            z.push(c.z);
-            sliding.push(c.sliding_fraction);
-            temp.push(measure::energies(&sim).temperature);
-        }
-    }
+    sim.run_sampled(measure_steps, every, |sim| {
+        let s = measure::stress(sim);
+        let c = measure::contacts(sim);
+        sigma.push(s.shear());
+        pressure.push(s.pressure());
+        z.push(c.z);
+        sliding.push(c.sliding_fraction);
+        temp.push(measure::energies(sim).temperature);
+        Ok(())
+    })?;
     let wall_s = t1.elapsed().as_secs_f64();
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     let me = stats::mean_error(&sigma, BLOCKS);
