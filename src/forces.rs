@@ -140,7 +140,7 @@ pub struct PairWork {
 #[derive(Clone, Debug, Default)]
 pub struct ContactCandidates {
     pub key: (u64, usize, usize, usize),
-    pub lists: Vec<Vec<u32>>,
+    pub lists: Vec<CandidatePairs>,
     pub x: Vec<f64>,
     pub y: Vec<f64>,
     pub offset: Option<f64>,
@@ -155,7 +155,7 @@ impl PairWork {
     pub fn heap_bytes(&self) -> usize {
         self.kin.capacity() * std::mem::size_of::<Kinematics>() + self.targets.heap_bytes() + self.kick.capacity() * 16
             + (self.contact.x.capacity() + self.contact.y.capacity()) * 8
-            + self.contact.lists.iter().map(|l| l.capacity() * 4).sum::<usize>()
+            + self.contact.lists.iter().map(CandidatePairs::heap_bytes).sum::<usize>()
     }
 }
 
@@ -258,15 +258,96 @@ impl<'a> PairContext<'a> {
     }
 }
 
+/// The pairs of one pair pass, as parallel arrays: the particles, the image codes, the halo
+/// target codes ([`Targets`]; empty where all targets are i - base and j - base) and each pair's
+/// index in the record (`None`: its position).
+#[derive(Clone, Copy)]
+pub struct PairSet<'a> {
+    pub i: &'a [u32],
+    pub j: &'a [u32],
+    pub image_x: &'a [f64],
+    pub image_y: &'a [f64],
+    pub code: &'a [[u32; 2]],
+    pub index: Option<&'a [u32]>,
+}
+
+impl<'a> PairSet<'a> {
+    /// Every pair of the list, in order, with no halo codes.
+    pub fn all(list: &'a PairList) -> Self {
+        PairSet { i: &list.i, j: &list.j, image_x: &list.image_x, image_y: &list.image_y, code: &[], index: None }
+    }
+
+    pub fn len(&self) -> usize {
+        self.i.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.i.is_empty()
+    }
+}
+
+/// One thread's contact candidates ([`contact_candidates`]) copied out of the list into dense
+/// arrays, so that the pair pass reads them in sequence: their index in the thread's pair range,
+/// particles, image codes, halo codes and, during a region, their springs (the list's springs
+/// hold them between regions: [`CandidatePairs::load_springs`], [`CandidatePairs::store_springs`]).
+#[derive(Clone, Debug, Default)]
+pub struct CandidatePairs {
+    pub index: Vec<u32>,
+    pub i: Vec<u32>,
+    pub j: Vec<u32>,
+    pub image_x: Vec<f64>,
+    pub image_y: Vec<f64>,
+    pub code: Vec<[u32; 2]>,
+    pub spring: Vec<[f64; 2]>,
+}
+
+impl CandidatePairs {
+    fn clear(&mut self) {
+        self.index.clear();
+        self.i.clear();
+        self.j.clear();
+        self.image_x.clear();
+        self.image_y.clear();
+        self.code.clear();
+        self.spring.clear();
+    }
+
+    pub fn len(&self) -> usize {
+        self.index.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.index.is_empty()
+    }
+
+    /// The candidates as a pair set, and their springs.
+    pub fn pairs_and_springs(&mut self) -> (PairSet<'_>, &mut [[f64; 2]]) {
+        (PairSet { i: &self.i, j: &self.j, image_x: &self.image_x, image_y: &self.image_y, code: &self.code, index: Some(&self.index) }, &mut self.spring)
+    }
+
+    /// Take the candidates' springs from the range's springs.
+    pub fn load_springs(&mut self, springs: &[[f64; 2]]) {
+        self.spring.clear();
+        self.spring.extend(self.index.iter().map(|&q| springs[q as usize]));
+    }
+
+    /// Put the candidates' springs back into the range's springs.
+    pub fn store_springs(&self, springs: &mut [[f64; 2]]) {
+        for (&q, s) in self.index.iter().zip(&self.spring) {
+            springs[q as usize] = *s;
+        }
+    }
+
+    pub fn heap_bytes(&self) -> usize {
+        self.index.capacity() * 12 + self.image_x.capacity() * 16 + self.code.capacity() * 8 + self.spring.capacity() * 16
+    }
+}
+
 /// Pairs per stack block of the pair pass: small enough that the block's arrays stay in L1.
 pub const BLOCK: usize = 64;
 
-/// Stack arrays of one block: the pairs (their index in the pass's range and their particles),
-/// inputs and results.
+/// Stack arrays of one block: inputs and results.
 struct Block {
-    q: [u32; BLOCK],
-    a: [u32; BLOCK],
-    c: [u32; BLOCK],
     dx: [f64; BLOCK],
     dy: [f64; BLOCK],
     dvx: [f64; BLOCK],
@@ -290,7 +371,7 @@ struct Block {
 impl Block {
     fn new() -> Self {
         let z = [0.0; BLOCK];
-        Block { q: [0; BLOCK], a: [0; BLOCK], c: [0; BLOCK], dx: z, dy: z, dvx: z, dvy: z, wi: z, wj: z, ri: z, rj: z, s0: z, s1: z, n0: z, n1: z, fx: z, fy: z, ti: z, tj: z, touching: [false; BLOCK], check: [false; BLOCK] }
+        Block { dx: z, dy: z, dvx: z, dvy: z, wi: z, wj: z, ri: z, rj: z, s0: z, s1: z, n0: z, n1: z, fx: z, fy: z, ti: z, tj: z, touching: [false; BLOCK], check: [false; BLOCK] }
     }
 }
 
@@ -301,9 +382,6 @@ pub struct Accumulator<'a> {
     pub fx: &'a mut [f64],
     pub fy: &'a mut [f64],
     pub torque: &'a mut [f64],
-    /// Per pair of the pass, the target codes of [`Targets`]; empty when all pairs are the
-    /// caller's (one thread): then the targets are i - base and j - base.
-    pub code: &'a [[u32; 2]],
     pub slots: &'a [SharedF64],
 }
 
@@ -324,23 +402,26 @@ impl Accumulator<'_> {
         }
     }
 
-    /// Add pair q's force (fx, fy) on i and its torques: +F and t_i onto i, -F and t_j onto j.
+    /// Add a pair's force (fx, fy) on i and its torques: +F and t_i onto i, -F and t_j onto j;
+    /// `code` its [`Targets`] codes, `None` for targets i - base and j - base.
     #[inline(always)]
-    fn add_pair(&mut self, q: usize, i: u32, j: u32, o: &PairOutput) {
-        let [ti, tj] = if self.code.is_empty() { [i - self.base as u32, j - self.base as u32] } else { self.code[q] };
+    fn add_pair(&mut self, code: Option<[u32; 2]>, i: u32, j: u32, o: &PairOutput) {
+        let [ti, tj] = code.unwrap_or([i - self.base as u32, j - self.base as u32]);
         self.add(ti, o.fx, o.fy, o.torque_i);
         self.add(tj, -o.fx, -o.fy, o.torque_j);
     }
 
-    /// [`Accumulator::add_pair`] for the `len` pairs of a block, in pair order; without halo
-    /// codes a straight scatter with one bounds check per particle.
+    /// [`Accumulator::add_pair`] for the pairs of a block (`i`, `j`, `code` the block's part of
+    /// the set), in pair order; without halo codes a straight scatter.
     #[inline(always)]
-    fn add_block(&mut self, b: &Block, len: usize) {
-        let len = len.min(BLOCK);
-        if !self.code.is_empty() {
+    fn add_block(&mut self, b: &Block, i: &[u32], j: &[u32], code: &[[u32; 2]]) {
+        let len = i.len().min(BLOCK);
+        let j = &j[..len];
+        if !code.is_empty() {
+            let code = &code[..len];
             for u in 0..len {
                 let o = PairOutput { fx: b.fx[u], fy: b.fy[u], torque_i: b.ti[u], torque_j: b.tj[u], touching: true, sliding: false };
-                self.add_pair(b.q[u] as usize, b.a[u], b.c[u], &o);
+                self.add_pair(Some(code[u]), i[u], j[u], &o);
             }
             return;
         }
@@ -348,37 +429,37 @@ impl Accumulator<'_> {
         let (fx, fy, tq) = (&mut self.fx[..n], &mut self.fy[..n], &mut self.torque[..n]);
         let base = self.base;
         for u in 0..len {
-            let (i, j) = (b.a[u] as usize - base, b.c[u] as usize - base);
-            fx[i] += b.fx[u];
-            fy[i] += b.fy[u];
-            tq[i] += b.ti[u];
-            fx[j] += -b.fx[u];
-            fy[j] += -b.fy[u];
-            tq[j] += b.tj[u];
+            let (a, c) = (i[u] as usize - base, j[u] as usize - base);
+            fx[a] += b.fx[u];
+            fy[a] += b.fy[u];
+            tq[a] += b.ti[u];
+            fx[c] += -b.fx[u];
+            fy[c] += -b.fy[u];
+            tq[c] += b.tj[u];
         }
     }
 
-    /// Zero the halo slots of pair q of the pass (a pair left out of the pass adds nothing, so
-    /// its slots must hold zeros, which leave a sum unchanged).
-    fn clear_slots(&mut self, q: usize) {
-        if let Some(&codes) = self.code.get(q) {
-            for t in codes {
-                if t & SLOT != 0 {
-                    let s = 3 * (t & !SLOT) as usize;
-                    self.slots[s..s + 3].iter().for_each(|v| v.set(0.0));
-                }
+    /// Zero the halo slots of a pair with target codes `code` (a pair left out of the pass adds
+    /// nothing, so its slots must hold zeros, which leave a sum unchanged).
+    fn clear_slots(&mut self, code: [u32; 2]) {
+        for t in code {
+            if t & SLOT != 0 {
+                let s = 3 * (t & !SLOT) as usize;
+                self.slots[s..s + 3].iter().for_each(|v| v.set(0.0));
             }
         }
     }
 }
 
 /// The pairs of `range` that can touch before the particles have moved by the contact skin
-/// `skin` ([`crate::neighbours::rebuild_due`] with it): those with |r_ij| < a_i + a_j + skin, as
-/// indices into the range, ascending. The others do not touch until then, so the kernel would
-/// give them zero force and a zero spring: their springs are zeroed here and their halo slots
-/// cleared, and the pair pass may leave them out ([`pair_piece`] with a selection) without
-/// changing a bit.
-pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<usize>, skin: f64, springs: &mut [[f64; 2]], acc: &mut Accumulator, out: &mut Vec<u32>) {
+/// `skin` ([`crate::neighbours::rebuild_due`] with it): those with |r_ij| < a_i + a_j + skin,
+/// copied in order into `out` with their springs (`springs` and `code` are the range's; `code`
+/// empty with one thread). The others do not touch until then, so the kernel would give them
+/// zero force and a zero spring: their springs are zeroed here and their halo slots cleared,
+/// and the pair pass may leave them out without changing a bit. The caller has stored the
+/// previous candidates' springs back.
+#[allow(clippy::too_many_arguments)]
+pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<usize>, skin: f64, springs: &mut [[f64; 2]], code: &[[u32; 2]], acc: &mut Accumulator, out: &mut CandidatePairs) {
     let k = range.len();
     let springs = &mut springs[..k];
     let (li, lj, imx, imy) = (&c.i[range.clone()], &c.j[range.clone()], &c.image_x[range.clone()], &c.image_y[range]);
@@ -387,52 +468,56 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
         let p = pair_input(c, kin, li[q], lj[q], imx[q], imy[q]);
         let cut = p.radius_i + p.radius_j + skin;
         if p.dx * p.dx + p.dy * p.dy < cut * cut {
-            out.push(q as u32);
+            out.index.push(q as u32);
+            out.i.push(li[q]);
+            out.j.push(lj[q]);
+            out.image_x.push(imx[q]);
+            out.image_y.push(imy[q]);
+            out.spring.push(springs[q]);
+            if let Some(&t) = code.get(q) {
+                out.code.push(t);
+            }
         } else {
             springs[q] = [0.0, 0.0];
-            acc.clear_slots(q);
+            if let Some(&t) = code.get(q) {
+                acc.clear_slots(t);
+            }
         }
     }
 }
 
-/// The pair pass over the pairs of `range` (all with i in the accumulator's piece), or over
-/// those of `selection` (indices into the range, ascending; see [`contact_candidates`]): the
-/// contact kernel on each, the springs (`springs`, the range's own) updated, the results added
+/// The pair pass over the pairs of `pairs` (all with i in the accumulator's piece): the contact
+/// kernel on each, the springs (`springs`, one per pair of the set) updated, the results added
 /// onto the particles ([`Accumulator`], whose force arrays the caller has zeroed), and, if
-/// `record` is not empty, each pair's result stored there (the caller zeroes the rest).
-#[allow(clippy::too_many_arguments)]
-pub fn pair_piece(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<usize>, selection: Option<&[u32]>, springs: &mut [[f64; 2]], acc: &mut Accumulator, record: &mut [PairOutput]) {
-    let k = range.len();
-    let springs = &mut springs[..k];
+/// `record` is not empty, each pair's result stored there at its index (the caller zeroes the
+/// rest).
+pub fn pair_piece(c: &PairContext, kin: &[Kinematics], pairs: &PairSet, springs: &mut [[f64; 2]], acc: &mut Accumulator, record: &mut [PairOutput]) {
+    let count = pairs.len();
+    let springs = &mut springs[..count];
     let recording = !record.is_empty();
-    let record = if recording { &mut record[..k] } else { record };
-    let count = selection.map_or(k, |s| s.len());
-    let pick = |u: usize| selection.map_or(u, |s| s[u] as usize);
+    let index_of = |u: usize| pairs.index.map_or(u, |x| x[u] as usize);
     let mut b = Block::new();
     let mut start = 0;
     while start < count {
-        let len = BLOCK.min(count - start);
-        for u in 0..len {
-            let q = pick(start + u);
-            b.q[u] = q as u32;
-            b.a[u] = c.i[range.start + q];
-            b.c[u] = c.j[range.start + q];
-        }
+        let end = count.min(start + BLOCK);
+        let (bi, bj, imx, imy) = (&pairs.i[start..end], &pairs.j[start..end], &pairs.image_x[start..end], &pairs.image_y[start..end]);
+        let code = if pairs.code.is_empty() { &[][..] } else { &pairs.code[start..end] };
+        let len = bi.len();
         if c.law.is_frictionless() {
             for u in 0..len {
-                let q = b.q[u] as usize;
-                let input = pair_input(c, kin, b.a[u], b.c[u], c.image_x[range.start + q], c.image_y[range.start + q]);
+                let input = pair_input(c, kin, bi[u], bj[u], imx[u], imy[u]);
                 let o = contact::frictionless(&c.law, &input);
                 // every pair, touching or not: a halo slot must be written each step
-                acc.add_pair(q, b.a[u], b.c[u], &o);
+                acc.add_pair(code.get(u).copied(), bi[u], bj[u], &o);
                 if recording {
-                    record[q] = o;
+                    record[index_of(start + u)] = o;
                 }
             }
-            start += len;
+            start = end;
             continue;
         }
-        frictional_block(c, kin, &mut b, range.start, springs, len);
+        let bs = &mut springs[start..end];
+        frictional_block(c, kin, &mut b, bi, bj, imx, imy, bs);
         // 3: the pairs that may slide through the exact kernel (rare), then every result onto
         // its particles (and the record)
         for u in 0..len {
@@ -440,18 +525,18 @@ pub fn pair_piece(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<us
                 let p = PairInput { dx: b.dx[u], dy: b.dy[u], dvx: b.dvx[u], dvy: b.dvy[u], omega_i: b.wi[u], omega_j: b.wj[u], radius_i: b.ri[u], radius_j: b.rj[u] };
                 let mut spring = [b.s0[u], b.s1[u]];
                 let o = contact::frictional(&c.law, &p, &mut spring, c.dt, c.advance_history);
-                springs[b.q[u] as usize] = spring;
+                bs[u] = spring;
                 (b.fx[u], b.fy[u], b.ti[u], b.tj[u], b.check[u]) = (o.fx, o.fy, o.torque_i, o.torque_j, o.sliding);
             }
         }
-        acc.add_block(&b, len);
+        acc.add_block(&b, bi, bj, code);
         if recording {
             for u in 0..len {
                 // after the fix-up, check holds the sliding flag
-                record[b.q[u] as usize] = PairOutput { fx: b.fx[u], fy: b.fy[u], torque_i: b.ti[u], torque_j: b.tj[u], touching: b.touching[u], sliding: b.check[u] };
+                record[index_of(start + u)] = PairOutput { fx: b.fx[u], fy: b.fy[u], torque_i: b.ti[u], torque_j: b.tj[u], touching: b.touching[u], sliding: b.check[u] };
             }
         }
-        start += len;
+        start = end;
     }
 }
 
@@ -470,17 +555,18 @@ fn pair_input(c: &PairContext, kin: &[Kinematics], a: u32, b: u32, imx: f64, imy
     }
 }
 
-/// Steps 1 and 2 of one block of at most [`BLOCK`] frictional pairs (`b.q`, `b.a`, `b.c` set;
-/// `springs` are the pass range's, which starts at pair `first`): geometry, then the kernel;
-/// the springs of the pairs that stick (or do not touch) are updated.
+/// Steps 1 and 2 of one block of at most [`BLOCK`] frictional pairs (the block's part of the
+/// set: particles, image codes, springs): geometry, then the kernel; the springs of the pairs
+/// that stick (or do not touch) are updated.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, first: usize, springs: &mut [[f64; 2]], len: usize) {
-    let k = len.min(BLOCK);
+fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, i: &[u32], j: &[u32], imx: &[f64], imy: &[f64], springs: &mut [[f64; 2]]) {
+    let k = i.len().min(BLOCK);
+    let (j, imx, imy, springs) = (&j[..k], &imx[..k], &imy[..k], &mut springs[..k]);
     // 1: geometry of every pair into the block; no store address depends on a loaded value, so
     // the (cache-missing) loads of many pairs are in flight together
     for u in 0..k {
-        let q = b.q[u] as usize;
-        let p = pair_input(c, kin, b.a[u], b.c[u], c.image_x[first + q], c.image_y[first + q]);
+        let p = pair_input(c, kin, i[u], j[u], imx[u], imy[u]);
         b.dx[u] = p.dx;
         b.dy[u] = p.dy;
         b.dvx[u] = p.dvx;
@@ -489,8 +575,8 @@ fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, first: u
         b.wj[u] = p.omega_j;
         b.ri[u] = p.radius_i;
         b.rj[u] = p.radius_j;
-        b.s0[u] = springs[q][0];
-        b.s1[u] = springs[q][1];
+        b.s0[u] = springs[u][0];
+        b.s1[u] = springs[u][1];
     }
     // 2: the contact law on the whole block, straight-line code, non-touching pairs masked
     if c.advance_history {
@@ -499,7 +585,7 @@ fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, first: u
         sticking_kernel::<false>(&c.law, c.dt, b, k);
     }
     for u in 0..k {
-        springs[b.q[u] as usize] = [b.n0[u], b.n1[u]];
+        springs[u] = [b.n0[u], b.n1[u]];
     }
 }
 
@@ -693,8 +779,8 @@ impl<'a> ParticlePiece<'a> {
     }
 
     /// The accumulator of a pair pass onto this piece.
-    pub fn accumulator<'b>(&'b mut self, code: &'b [[u32; 2]], slots: &'b [SharedF64]) -> Accumulator<'b> {
-        Accumulator { base: self.base, fx: self.fx, fy: self.fy, torque: self.torque, code, slots }
+    pub fn accumulator<'b>(&'b mut self, slots: &'b [SharedF64]) -> Accumulator<'b> {
+        Accumulator { base: self.base, fx: self.fx, fy: self.fy, torque: self.torque, slots }
     }
 
     /// Pass 2, fused with the closing half kick of velocity Verlet: finish the halo particles'
@@ -743,7 +829,7 @@ pub fn compute(p: &mut Particles, b: &LeesEdwards, list: &mut PairList, law: &Co
     let mut piece = ParticlePiece::whole(p);
     piece.store_kinematics(&work.kin);
     piece.clear_forces();
-    pair_piece(&ctx, &work.kin, 0..m, None, &mut springs, &mut piece.accumulator(&[], &[]), out);
+    pair_piece(&ctx, &work.kin, &PairSet::all(list), &mut springs, &mut piece.accumulator(&[]), out);
     list.spring = springs;
     list.work = work;
 }

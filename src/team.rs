@@ -17,7 +17,7 @@
 
 use crate::boundary::LeesEdwards;
 use crate::contact::PairOutput;
-use crate::forces::{self, ContactCandidates, PairContext, ParticlePiece, SharedF64};
+use crate::forces::{self, CandidatePairs, ContactCandidates, PairContext, ParticlePiece, SharedF64};
 use crate::integrator;
 use crate::neighbours;
 use crate::simulation::Simulation;
@@ -145,7 +145,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         particle_pieces.push(ParticlePiece::empty(n));
     }
     let mut pair_pieces = Vec::with_capacity(threads);
-    let mut contact_pieces: Vec<(Vec<u32>, &mut [f64], &mut [f64])> = Vec::with_capacity(threads);
+    let mut contact_pieces: Vec<(CandidatePairs, &mut [f64], &mut [f64])> = Vec::with_capacity(threads);
     let (mut springs_rest, mut record_rest) = (&mut spring[..], &mut sim.pair_forces[..]);
     for r in &pair_ranges {
         let (s, s_rest) = springs_rest.split_at_mut(r.len());
@@ -159,7 +159,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let mut contact = std::mem::take(&mut work.contact);
     let key = (list.builds, threads, n, m);
     if contact.key != key || contact.lists.len() != threads || contact.x.len() != n || contact.y.len() != n {
-        contact = ContactCandidates { key, lists: vec![Vec::new(); threads], x: vec![0.0; n], y: vec![0.0; n], offset: None };
+        contact = ContactCandidates { key, lists: vec![CandidatePairs::default(); threads], x: vec![0.0; n], y: vec![0.0; n], offset: None };
     }
     let contact_offset = contact.offset;
     let mut lists = std::mem::take(&mut contact.lists).into_iter();
@@ -178,9 +178,11 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let finite: Vec<AtomicBool> = (0..threads).map(|_| AtomicBool::new(true)).collect();
 
     type Pairs<'a> = (std::ops::Range<usize>, &'a mut [[f64; 2]], &'a mut [PairOutput], &'a [[u32; 2]]);
-    type Contact<'a> = (Vec<u32>, &'a mut [f64], &'a mut [f64]);
-    let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs, (mut candidates, xs, ys): Contact| -> (Region, Vec<u32>, Option<f64>) {
+    type Contact<'a> = (CandidatePairs, &'a mut [f64], &'a mut [f64]);
+    let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs, (mut candidates, xs, ys): Contact| -> (Region, CandidatePairs, Option<f64>) {
         let _guard = PoisonOnPanic(&barrier);
+        // the candidates' springs live in their dense arrays during the region
+        candidates.load_springs(springs);
         piece.set_kick_factors(dt);
         // all threads running before the first spin wait (a new thread may wait in the queue of
         // a spinning one's core for milliseconds)
@@ -195,6 +197,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         let mut done = 0;
         // this thread's contact candidates, with the positions and offset they were chosen at
         let mut offset_s = contact_offset;
+        let region = 'steps: {
         while done < steps {
             let (forces_box, next_box, contact_u2) = if mid {
                 // the list was rebuilt (particles sorted, wrapped): refresh the records
@@ -212,7 +215,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 barrier.wait();
                 let u2 = max_u2.iter().map(SharedF64::get).fold(0.0, f64::max);
                 if reference.is_none_or(|(_, _, dgamma)| neighbours::rebuild_due(u2, dgamma, r_list, skin)) {
-                    return (Region { steps: done, exit: Exit::Rebuild, boundary: b }, candidates, offset_s);
+                    break 'steps Region { steps: done, exit: Exit::Rebuild, boundary: b };
                 }
                 let s2 = max_s2.iter().map(SharedF64::get).fold(0.0, f64::max);
                 let dgamma_s = offset_s.map_or(f64::INFINITY, |o| (list_box.offset - o) / list_box.ly);
@@ -223,15 +226,13 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             let last = done + 1 == steps;
             let ctx = PairContext::new(list, &forces_box, &law, dt, true);
             piece.clear_forces();
-            let mut acc = piece.accumulator(code, slots);
             if contact_u2.is_infinite() {
                 // every thread decides alike (from the shared maxima): choose the candidates again
-                forces::contact_candidates(&ctx, kin, range.clone(), CONTACT_SKIN, springs, &mut acc, &mut candidates);
-                drop(acc);
+                candidates.store_springs(springs);
+                forces::contact_candidates(&ctx, kin, range.clone(), CONTACT_SKIN, springs, code, &mut piece.accumulator(slots), &mut candidates);
                 xs.copy_from_slice(piece.x);
                 ys.copy_from_slice(piece.y);
                 offset_s = Some(forces_box.offset);
-                acc = piece.accumulator(code, slots);
             }
             let record: &mut [PairOutput] = if last {
                 record.fill(PairOutput::default());
@@ -239,7 +240,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             } else {
                 &mut []
             };
-            forces::pair_piece(&ctx, kin, range.clone(), Some(&candidates), springs, &mut acc, record);
+            let (pairs, candidate_springs) = candidates.pairs_and_springs();
+            forces::pair_piece(&ctx, kin, &pairs, candidate_springs, &mut piece.accumulator(slots), record);
             barrier.wait();
             finite[k].store(piece.gather_and_kick(halo_start, slots, true), Ordering::Relaxed);
             barrier.wait();
@@ -247,10 +249,13 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             b = next_box;
             mid = false;
             if finite.iter().any(|f| !f.load(Ordering::Relaxed)) {
-                return (Region { steps: done, exit: Exit::NonFinite, boundary: b }, candidates, offset_s);
+                break 'steps Region { steps: done, exit: Exit::NonFinite, boundary: b };
             }
         }
-        (Region { steps: done, exit: Exit::Done, boundary: b }, candidates, offset_s)
+        Region { steps: done, exit: Exit::Done, boundary: b }
+        };
+        candidates.store_springs(springs);
+        (region, candidates, offset_s)
     };
 
     let mut particle_pieces = particle_pieces.into_iter();
