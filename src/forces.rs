@@ -783,36 +783,21 @@ impl<'a> ParticlePiece<'a> {
         Accumulator { base: self.base, fx: self.fx, fy: self.fy, torque: self.torque, slots }
     }
 
-    /// Pass 2, fused with the closing half kick of velocity Verlet: finish the halo particles'
-    /// sums from their slots (`halo_start` empty when there are none), then (if `kick`, with
-    /// the piece's kick factors) v += dt/2 F/m, omega += dt/2 T/I for bulk particles (the
-    /// arithmetic of [`crate::integrator::second_half`]). Returns false if a velocity or spin is not finite.
-    pub fn gather_and_kick(&mut self, halo_start: &[u32], slots: &[SharedF64], kick: bool) -> bool {
+    /// Finish the halo particles' sums from their slots (`halo_start` empty when there are
+    /// none), in pair order; before the closing kick ([`crate::integrator::close_piece`]).
+    pub fn gather_halo(&mut self, halo_start: &[u32], slots: &[SharedF64]) {
+        if halo_start.is_empty() {
+            return;
+        }
         let k = self.len();
-        let (fx, fy, tq, vx, vy, om) = (&mut self.fx[..k], &mut self.fy[..k], &mut self.torque[..k], &mut self.vx[..k], &mut self.vy[..k], &mut self.omega[..k]);
-        if !halo_start.is_empty() {
-            let start = &halo_start[self.base..self.base + k + 1];
-            for q in 0..k {
-                let (from, to) = (start[q] as usize, start[q + 1] as usize);
-                if from < to {
-                    (fx[q], fy[q], tq[q]) = slot_sum(slots, from, to);
-                }
-            }
-        }
-        let role = &self.role[..k];
-        let factors = if kick { &self.kick[..k] } else { &[] };
-        let mut finite = true;
+        let (fx, fy, tq) = (&mut self.fx[..k], &mut self.fy[..k], &mut self.torque[..k]);
+        let start = &halo_start[self.base..self.base + k + 1];
         for q in 0..k {
-            if kick && role[q] == Role::Bulk {
-                let [dtfm, dtirotate] = factors[q];
-                vx[q] += dtfm * fx[q];
-                vy[q] += dtfm * fy[q];
-                om[q] += dtirotate * tq[q];
+            let (from, to) = (start[q] as usize, start[q + 1] as usize);
+            if from < to {
+                (fx[q], fy[q], tq[q]) = slot_sum(slots, from, to);
             }
-            // v * 0 is 0 for finite v, NaN otherwise (the test of Simulation::check_finite)
-            finite &= vx[q] * 0.0 + vy[q] * 0.0 + om[q] * 0.0 == 0.0;
         }
-        finite
     }
 }
 

@@ -39,12 +39,27 @@ pub fn second_half(p: &mut Particles, dt: f64) {
     }
 }
 
-/// [`first_half`] on one thread's piece (with its kick factors), fused with the neighbour-list displacement measure
-/// and the store of the kinematics records the pair pass reads: after the drift, returns
-/// max_k |u_k|^2 with u = r - r0 - dgamma y0 e_x (see [`crate::neighbours`]) over the piece,
-/// or 0 when `reference` is None. Same arithmetic as `first_half` followed by
-/// `PairList::needs_rebuild`; max is order-independent, so any cut into pieces agrees.
-pub fn first_half_piece(p: &mut ParticlePiece, dt: f64, reference: Option<(&[f64], &[f64], f64)>, kin: &[Kinematics]) -> f64 {
+/// Where the opening of a step measures displacements from (each a piece-long slice of
+/// reference positions and the strain since they were taken, see [`crate::neighbours`]): the
+/// list build, and the choice of the contact candidates; `None` where there is none yet.
+#[derive(Clone, Copy, Default)]
+pub struct Opening<'a> {
+    pub list: Option<(&'a [f64], &'a [f64], f64)>,
+    pub candidates: Option<(&'a [f64], &'a [f64], f64)>,
+}
+
+/// The displacements a step's opening found: max_k |u_k|^2 over the piece since the list build
+/// (0 without a reference) and since the candidates were chosen (infinite without one). Max is
+/// order-independent, so any cut into pieces agrees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Displacements {
+    pub list: f64,
+    pub candidates: f64,
+}
+
+/// The opening of a step on one thread's piece, [`first_half`] with the piece's kick factors:
+/// then the kinematics records the pair pass reads, and the displacements.
+pub fn open_piece(p: &mut ParticlePiece, dt: f64, opening: &Opening, kin: &[Kinematics]) -> Displacements {
     let k = p.len();
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
     let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
@@ -60,14 +75,46 @@ pub fn first_half_piece(p: &mut ParticlePiece, dt: f64, reference: Option<(&[f64
         y[q] += dt * vy[q];
         om[q] += dtirotate * tq[q];
     }
-    p.store_kinematics(kin);
-    match reference {
-        Some((x0, y0, dgamma)) => {
-            let r = p.base..p.base + k;
-            crate::neighbours::max_displacement2(p.x, p.y, (&x0[r.clone()], &y0[r], dgamma))
+    finish_opening(p, opening, kin)
+}
+
+/// The close of a step on one thread's piece ([`second_half`] with the piece's kick factors,
+/// after the halo sums) and, with `next`, the opening of the next step ([`open_piece`]) in the
+/// same pass: the same operations on each particle in the same order, one pass over the arrays
+/// instead of two. Returns whether every velocity and spin is finite after the close, and the
+/// next step's displacements (`None` without `next`).
+pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: &[Kinematics]) -> (bool, Option<Displacements>) {
+    let k = p.len();
+    let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
+    let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
+    let (role, factors) = (&p.role[..k], &p.kick[..k]);
+    let open = next.is_some();
+    let mut finite = true;
+    for q in 0..k {
+        let bulk = role[q] == Role::Bulk;
+        let [dtfm, dtirotate] = factors[q];
+        if bulk {
+            vx[q] += dtfm * fx[q];
+            vy[q] += dtfm * fy[q];
+            om[q] += dtirotate * tq[q];
         }
-        None => 0.0,
+        // v * 0 is 0 for finite v, NaN otherwise (the test of Simulation::check_finite)
+        finite &= vx[q] * 0.0 + vy[q] * 0.0 + om[q] * 0.0 == 0.0;
+        if open && bulk {
+            vx[q] += dtfm * fx[q];
+            vy[q] += dtfm * fy[q];
+            x[q] += dt * vx[q];
+            y[q] += dt * vy[q];
+            om[q] += dtirotate * tq[q];
+        }
     }
+    (finite, next.map(|o| finish_opening(p, o, kin)))
+}
+
+fn finish_opening(p: &ParticlePiece, opening: &Opening, kin: &[Kinematics]) -> Displacements {
+    p.store_kinematics(kin);
+    let max_u2 = |r: Option<(&[f64], &[f64], f64)>, none: f64| r.map_or(none, |r| crate::neighbours::max_displacement2(p.x, p.y, r));
+    Displacements { list: max_u2(opening.list, 0.0), candidates: max_u2(opening.candidates, f64::INFINITY) }
 }
 
 /// Largest stable time step of the scheme above for a damped mode x'' = -w2 x - c x'

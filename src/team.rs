@@ -111,6 +111,14 @@ impl Drop for PoisonOnPanic<'_> {
     }
 }
 
+/// The opening of a step whose forces see `forces_box`, from reference positions with the box
+/// offsets they were taken at.
+type Reference<'a> = Option<(&'a [f64], &'a [f64], f64)>;
+fn opening<'a>(forces_box: &LeesEdwards, list: Reference<'a>, candidates: Reference<'a>) -> integrator::Opening<'a> {
+    let strain = |(x, y, offset): (&'a [f64], &'a [f64], f64)| (x, y, (forces_box.offset - offset) / forces_box.ly);
+    integrator::Opening { list: list.map(strain), candidates: candidates.map(strain) }
+}
+
 /// Run up to `steps` steps of `sim` on `threads` threads. With `resume_mid`, the first step's
 /// pass 1 was done before the caller rebuilt the list (and advanced the box, unless
 /// `lammps_tilt_lag`): the region starts it at pass 2. The caller updates `sim.step`,
@@ -187,47 +195,59 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         // all threads running before the first spin wait (a new thread may wait in the queue of
         // a spinning one's core for milliseconds)
         barrier.wait_yielding();
-        let advanced = |b: &LeesEdwards| {
+        // a step's boxes: the one its forces (and the list criterion) see, and the one after it
+        let plan = |b: &LeesEdwards| {
             let mut next = b.clone();
             next.advance(dt);
-            next
+            let forces_box = if lag { b.clone() } else { next.clone() };
+            (forces_box, next)
         };
-        let mut b = start_box.clone();
-        let mut mid = resume_mid;
-        let mut done = 0;
+        let pieces = piece.base..piece.base + piece.len();
         // this thread's contact candidates, with the positions and offset they were chosen at
         let mut offset_s = contact_offset;
-        let region = 'steps: {
-        while done < steps {
-            let (forces_box, next_box, contact_u2) = if mid {
-                // the list was rebuilt (particles sorted, wrapped): refresh the records
-                piece.store_kinematics(kin);
-                barrier.wait();
-                let next = if lag { advanced(&b) } else { b.clone() };
-                (b.clone(), next, f64::INFINITY)
-            } else {
-                let next = advanced(&b);
-                let list_box = if lag { b.clone() } else { next.clone() };
-                let reference = reference_xy.map(|(x0, y0, offset0)| (x0, y0, (list_box.offset - offset0) / list_box.ly));
-                max_u2[k].set(integrator::first_half_piece(&mut piece, dt, reference, kin));
-                let since_candidates = offset_s.map(|o| (&xs[..], &ys[..], (list_box.offset - o) / list_box.ly));
-                max_s2[k].set(since_candidates.map_or(f64::INFINITY, |r| neighbours::max_displacement2(piece.x, piece.y, r)));
-                barrier.wait();
+        let piece_reference = reference_xy.map(|(x0, y0, offset0)| (&x0[pieces.clone()], &y0[pieces.clone()], offset0));
+        let mut b = start_box.clone();
+        let mut done = 0;
+        // the current step's boxes and its opening's displacements
+        let (mut boxes, mut moved) = if resume_mid {
+            // pass 1 was done before the list was rebuilt (particles sorted, wrapped): refresh
+            // the records
+            piece.store_kinematics(kin);
+            let next = if lag { plan(&b).1 } else { b.clone() };
+            ((b.clone(), next), None)
+        } else {
+            let boxes = plan(&b);
+            let moved = integrator::open_piece(&mut piece, dt, &opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o))), kin);
+            (boxes, Some(moved))
+        };
+        let region = loop {
+            if let Some(m) = moved {
+                max_u2[k].set(m.list);
+                max_s2[k].set(m.candidates);
+            }
+            barrier.wait();
+            let (forces_box, next_box) = &boxes;
+            let mut choose_candidates = true;
+            if moved.is_some() {
+                // every thread decides alike, from the shared flags and maxima
+                if finite.iter().any(|f| !f.load(Ordering::Relaxed)) {
+                    // the last step left a non-finite velocity (this step's opening is done)
+                    break Region { steps: done, exit: Exit::NonFinite, boundary: b };
+                }
                 let u2 = max_u2.iter().map(SharedF64::get).fold(0.0, f64::max);
-                if reference.is_none_or(|(_, _, dgamma)| neighbours::rebuild_due(u2, dgamma, r_list, skin)) {
-                    break 'steps Region { steps: done, exit: Exit::Rebuild, boundary: b };
+                let list_strain = reference_xy.map(|(_, _, offset0)| (forces_box.offset - offset0) / forces_box.ly);
+                if list_strain.is_none_or(|dgamma| neighbours::rebuild_due(u2, dgamma, r_list, skin)) {
+                    break Region { steps: done, exit: Exit::Rebuild, boundary: b };
                 }
                 let s2 = max_s2.iter().map(SharedF64::get).fold(0.0, f64::max);
-                let dgamma_s = offset_s.map_or(f64::INFINITY, |o| (list_box.offset - o) / list_box.ly);
-                let contact_u2 = if neighbours::rebuild_due(s2, dgamma_s, r_list, CONTACT_SKIN) { f64::INFINITY } else { s2 };
-                (list_box, next, contact_u2)
-            };
+                let dgamma_s = offset_s.map_or(f64::INFINITY, |o| (forces_box.offset - o) / forces_box.ly);
+                choose_candidates = neighbours::rebuild_due(s2, dgamma_s, r_list, CONTACT_SKIN);
+            }
             // the per-pair results are kept for the last step (what measurements read)
             let last = done + 1 == steps;
-            let ctx = PairContext::new(list, &forces_box, &law, dt, true);
+            let ctx = PairContext::new(list, forces_box, &law, dt, true);
             piece.clear_forces();
-            if contact_u2.is_infinite() {
-                // every thread decides alike (from the shared maxima): choose the candidates again
+            if choose_candidates {
                 candidates.store_springs(springs);
                 forces::contact_candidates(&ctx, kin, range.clone(), CONTACT_SKIN, springs, code, &mut piece.accumulator(slots), &mut candidates);
                 xs.copy_from_slice(piece.x);
@@ -243,16 +263,21 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             let (pairs, candidate_springs) = candidates.pairs_and_springs();
             forces::pair_piece(&ctx, kin, &pairs, candidate_springs, &mut piece.accumulator(slots), record);
             barrier.wait();
-            finite[k].store(piece.gather_and_kick(halo_start, slots, true), Ordering::Relaxed);
-            barrier.wait();
+            piece.gather_halo(halo_start, slots);
             done += 1;
-            b = next_box;
-            mid = false;
-            if finite.iter().any(|f| !f.load(Ordering::Relaxed)) {
-                break 'steps Region { steps: done, exit: Exit::NonFinite, boundary: b };
+            b = next_box.clone();
+            if last {
+                let (ok, _) = integrator::close_piece(&mut piece, dt, None, kin);
+                finite[k].store(ok, Ordering::Relaxed);
+                barrier.wait();
+                let exit = if finite.iter().all(|f| f.load(Ordering::Relaxed)) { Exit::Done } else { Exit::NonFinite };
+                break Region { steps: done, exit, boundary: b };
             }
-        }
-        Region { steps: done, exit: Exit::Done, boundary: b }
+            // close this step and open the next in one pass
+            boxes = plan(&b);
+            let (ok, next_moved) = integrator::close_piece(&mut piece, dt, Some(&opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o)))), kin);
+            finite[k].store(ok, Ordering::Relaxed);
+            moved = next_moved;
         };
         candidates.store_springs(springs);
         (region, candidates, offset_s)

@@ -205,3 +205,16 @@ fn many_contact_spin_mode_goes_unstable_between_dt_0_10_and_0_12() {
 
 #[allow(dead_code)]
 fn unused(_: Particles, _: LeesEdwards) {}
+
+#[test]
+fn non_finite_state_inside_a_long_run_stops_it_after_the_step_that_made_it() {
+    // the check of a step's close is read at the next step's first barrier, on every thread
+    for execution in [Execution::Serial, Execution::AllThreads] {
+        let mut sim = sheared(64, 0.80, 0.01, 2.0, 1, 0.05).with_execution(execution);
+        sim.run(10).unwrap();
+        sim.particles.vx[17] = f64::NAN;
+        let err = sim.run(50).unwrap_err();
+        assert!(matches!(err, fricjam::Error::NonFinite { step: 11, .. }), "{execution:?}: {err}");
+        assert_eq!(sim.step, 11, "{execution:?}: the run stops after the step that left the NaN");
+    }
+}
