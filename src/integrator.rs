@@ -82,15 +82,22 @@ pub fn open_piece(p: &mut ParticlePiece, dt: f64, opening: &Opening, kin: &[Kine
 /// after the halo sums) and, with `next`, the opening of the next step ([`open_piece`]) in the
 /// same pass: the same operations on each particle in the same order, one pass over the arrays
 /// instead of two. Returns whether every velocity and spin is finite after the close, and the
-/// next step's displacements (`None` without `next`).
+/// next step's displacements (`None` without `next`). With `next` the forces and torques are
+/// left zeroed, ready for the next pair pass.
 pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: &[Kinematics]) -> (bool, Option<Displacements>) {
     let k = p.len();
+    let all_free = p.role[..k].iter().all(|&r| r == Role::Bulk);
+    if let Some(&Opening { list: Some(list), candidates: Some(candidates) }) = next.filter(|_| all_free) {
+        let (finite, moved) = close_and_open_free(p, dt, list, candidates);
+        p.store_kinematics(kin);
+        return (finite, Some(moved));
+    }
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
     let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
     let (role, factors) = (&p.role[..k], &p.kick[..k]);
     let open = next.is_some();
     let mut finite = true;
-    if role.iter().all(|&r| r == Role::Bulk) {
+    if all_free {
         // all free (every Lees-Edwards scene): branch-free, so that the loop vectorises
         let mut bad = 0u8;
         for q in 0..k {
@@ -127,7 +134,42 @@ pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: 
             }
         }
     }
+    if open {
+        p.clear_forces();
+    }
     (finite, next.map(|o| finish_opening(p, o, kin)))
+}
+
+/// The usual case of [`close_piece`], all particles free and both references there, as one
+/// loop that vectorises: the close, the opening, both displacement maxima (the arithmetic of
+/// [`crate::neighbours::max_displacement2`]) and the zeroing of the forces for the next pair
+/// pass, with one read of each array.
+fn close_and_open_free(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64], &[f64], f64), (xs, ys, strains): (&[f64], &[f64], f64)) -> (bool, Displacements) {
+    let k = p.len();
+    let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
+    let (fx, fy, tq) = (&mut p.fx[..k], &mut p.fy[..k], &mut p.torque[..k]);
+    let factors = &p.kick[..k];
+    let (x0, y0, xs, ys) = (&x0[..k], &y0[..k], &xs[..k], &ys[..k]);
+    // the maxima as bit patterns: a sum of squares is +0, positive or NaN, and the bits of
+    // non-negative doubles order as their values; an integer max vectorises, f64::max does not
+    let (mut bad, mut list, mut candidates) = (0u8, 0u64, 0u64);
+    for q in 0..k {
+        let [dtfm, dtirotate] = factors[q];
+        let (f_x, f_y, t) = (fx[q], fy[q], tq[q]);
+        let (mut vxq, mut vyq, mut omq) = (vx[q] + dtfm * f_x, vy[q] + dtfm * f_y, om[q] + dtirotate * t);
+        bad |= (vxq * 0.0 + vyq * 0.0 + omq * 0.0 != 0.0) as u8;
+        vxq += dtfm * f_x;
+        vyq += dtfm * f_y;
+        omq += dtirotate * t;
+        let (xq, yq) = (x[q] + dt * vxq, y[q] + dt * vyq);
+        (vx[q], vy[q], om[q], x[q], y[q]) = (vxq, vyq, omq, xq, yq);
+        (fx[q], fy[q], tq[q]) = (0.0, 0.0, 0.0);
+        let (ux, uy) = (xq - x0[q] - strain0 * y0[q], yq - y0[q]);
+        list = list.max((ux * ux + uy * uy).to_bits());
+        let (ux, uy) = (xq - xs[q] - strains * ys[q], yq - ys[q]);
+        candidates = candidates.max((ux * ux + uy * uy).to_bits());
+    }
+    (bad == 0, Displacements { list: f64::from_bits(list), candidates: f64::from_bits(candidates) })
 }
 
 fn finish_opening(p: &ParticlePiece, opening: &Opening, kin: &[Kinematics]) -> Displacements {

@@ -220,6 +220,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             let moved = integrator::open_piece(&mut piece, dt, &opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o))), kin);
             (boxes, Some(moved))
         };
+        // the forces are zeroed by the close of the step before (not at the region's start)
+        let mut forces_zeroed = false;
         let region = loop {
             if let Some(m) = moved {
                 max_u2[k].set(m.list);
@@ -246,7 +248,9 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             // the per-pair results are kept for the last step (what measurements read)
             let last = done + 1 == steps;
             let ctx = PairContext::new(list, forces_box, &law, dt, true);
-            piece.clear_forces();
+            if !forces_zeroed {
+                piece.clear_forces();
+            }
             if choose_candidates {
                 candidates.store_springs(springs);
                 forces::contact_candidates(&ctx, kin, range.clone(), CONTACT_SKIN, springs, code, &mut piece.accumulator(slots), &mut candidates);
@@ -278,6 +282,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             let (ok, next_moved) = integrator::close_piece(&mut piece, dt, Some(&opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o)))), kin);
             finite[k].store(ok, Ordering::Relaxed);
             moved = next_moved;
+            forces_zeroed = true;
         };
         candidates.store_springs(springs);
         (region, candidates, offset_s)
