@@ -111,6 +111,17 @@ pub struct Kinematics {
 }
 
 impl Kinematics {
+    /// x, y, vx, vy in one load (a 256-bit vector where the target has one). The record must
+    /// not be written concurrently: in a parallel region its owner writes it only in pass 1,
+    /// which a barrier separates from the pair pass that reads it.
+    #[inline(always)]
+    pub fn position_velocity(&self) -> [f64; 4] {
+        // SAFETY: the four fields are consecutive f64-sized atomics at the start of a
+        // repr(C) record; a plain read of them is not a data race (see above), and an AtomicU64
+        // has the size and bit validity of an f64
+        unsafe { std::ptr::read(self as *const Kinematics as *const [f64; 4]) }
+    }
+
     #[inline(always)]
     pub fn store(&self, x: f64, y: f64, vx: f64, vy: f64, omega: f64, radius: f64) {
         self.x.set(x);
@@ -543,11 +554,15 @@ pub fn pair_piece(c: &PairContext, kin: &[Kinematics], pairs: &PairSet, springs:
 #[inline(always)]
 fn pair_input(c: &PairContext, kin: &[Kinematics], a: u32, b: u32, imx: f64, imy: f64) -> PairInput {
     let (ka, kb) = (&kin[a as usize], &kin[b as usize]);
+    let (pa, pb) = (ka.position_velocity(), kb.position_velocity());
+    // (a - b) - shift lane by lane, one vector operation each; dvy - 0 is dvy (also for -0)
+    let shift = [imx * c.lx + imy * c.offset, imy * c.ly, imy * c.vjump, 0.0];
+    let d: [f64; 4] = std::array::from_fn(|l| pa[l] - pb[l] - shift[l]);
     PairInput {
-        dx: ka.x.get() - kb.x.get() - (imx * c.lx + imy * c.offset),
-        dy: ka.y.get() - kb.y.get() - imy * c.ly,
-        dvx: ka.vx.get() - kb.vx.get() - imy * c.vjump,
-        dvy: ka.vy.get() - kb.vy.get(),
+        dx: d[0],
+        dy: d[1],
+        dvx: d[2],
+        dvy: d[3],
         omega_i: ka.omega.get(),
         omega_j: kb.omega.get(),
         radius_i: ka.radius.get(),
