@@ -2,18 +2,22 @@
 //!
 //! A region runs on the calling thread and `threads - 1` scoped helpers. Each thread owns one
 //! fixed range of the particles and one of the pairs for the whole region (so its data stays
-//! in its core's cache), and a step is three passes separated by spin barriers:
+//! in its core's cache), and a step is two passes separated by spin barriers:
 //!
-//! 1. half kick and drift of its particles, their [`Kinematics`] records, and the largest
-//!    displacement since the list build ([`integrator::first_half_piece`]);
-//! 2. the pair pass over its pairs ([`forces::pair_piece`]);
-//! 3. its particles' slot sums and the closing half kick.
+//! 1. the pair pass over its contact candidates ([`forces::pair_piece`]), after choosing them
+//!    again when the particles have moved enough ([`forces::contact_candidates`]);
+//! 2. its halo particles' slot sums, the closing half kick of the step and, in the same loop
+//!    over its particles, the opening of the next step: half kick and drift, their
+//!    [`Kinematics`] records, and the largest displacements since the list build and since
+//!    the candidates were chosen ([`integrator::close_piece`]).
 //!
 //! Every pair and particle is computed by the same arithmetic whoever owns it, so the result
 //! is bit-identical for any thread count. A region ends when its steps are done, when the
 //! displacement criterion asks for a list build (serial, done by the caller between regions,
-//! which then resumes the step at pass 2), or when a state is not finite. Spin barriers cost
-//! well under a microsecond; a thread wake-up per pass (a thread pool's fork-join) costs tens.
+//! which then resumes the step at its pair pass), or when a state is not finite (read after
+//! the next barrier, so a region that stops there has also opened the next step). Spin
+//! barriers cost well under a microsecond; a thread wake-up per pass (a thread pool's
+//! fork-join) costs tens.
 
 use crate::boundary::LeesEdwards;
 use crate::contact::PairOutput;
@@ -111,9 +115,10 @@ impl Drop for PoisonOnPanic<'_> {
     }
 }
 
-/// The opening of a step whose forces see `forces_box`, from reference positions with the box
-/// offsets they were taken at.
+/// Reference positions (a piece's) and the box offset they were taken at.
 type Reference<'a> = Option<(&'a [f64], &'a [f64], f64)>;
+
+/// What the opening of a step whose forces see `forces_box` measures displacements from.
 fn opening<'a>(forces_box: &LeesEdwards, list: Reference<'a>, candidates: Reference<'a>) -> integrator::Opening<'a> {
     let strain = |(x, y, offset): (&'a [f64], &'a [f64], f64)| (x, y, (forces_box.offset - offset) / forces_box.ly);
     integrator::Opening { list: list.map(strain), candidates: candidates.map(strain) }
