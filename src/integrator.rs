@@ -97,41 +97,22 @@ pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: 
     let (role, factors) = (&p.role[..k], &p.kick[..k]);
     let open = next.is_some();
     let mut finite = true;
-    if all_free {
-        // all free (every Lees-Edwards scene): branch-free, so that the loop vectorises
-        let mut bad = 0u8;
-        for q in 0..k {
-            let [dtfm, dtirotate] = factors[q];
-            let (mut vxq, mut vyq, mut omq) = (vx[q] + dtfm * fx[q], vy[q] + dtfm * fy[q], om[q] + dtirotate * tq[q]);
-            bad |= (vxq * 0.0 + vyq * 0.0 + omq * 0.0 != 0.0) as u8;
-            if open {
-                vxq += dtfm * fx[q];
-                vyq += dtfm * fy[q];
-                x[q] += dt * vxq;
-                y[q] += dt * vyq;
-                omq += dtirotate * tq[q];
-            }
-            (vx[q], vy[q], om[q]) = (vxq, vyq, omq);
+    for q in 0..k {
+        let bulk = role[q] == Role::Bulk;
+        let [dtfm, dtirotate] = factors[q];
+        if bulk {
+            vx[q] += dtfm * fx[q];
+            vy[q] += dtfm * fy[q];
+            om[q] += dtirotate * tq[q];
         }
-        finite = bad == 0;
-    } else {
-        for q in 0..k {
-            let bulk = role[q] == Role::Bulk;
-            let [dtfm, dtirotate] = factors[q];
-            if bulk {
-                vx[q] += dtfm * fx[q];
-                vy[q] += dtfm * fy[q];
-                om[q] += dtirotate * tq[q];
-            }
-            // v * 0 is 0 for finite v, NaN otherwise (the test of Simulation::check_finite)
-            finite &= vx[q] * 0.0 + vy[q] * 0.0 + om[q] * 0.0 == 0.0;
-            if open && bulk {
-                vx[q] += dtfm * fx[q];
-                vy[q] += dtfm * fy[q];
-                x[q] += dt * vx[q];
-                y[q] += dt * vy[q];
-                om[q] += dtirotate * tq[q];
-            }
+        // v * 0 is 0 for finite v, NaN otherwise (the test of Simulation::check_finite)
+        finite &= vx[q] * 0.0 + vy[q] * 0.0 + om[q] * 0.0 == 0.0;
+        if open && bulk {
+            vx[q] += dtfm * fx[q];
+            vy[q] += dtfm * fy[q];
+            x[q] += dt * vx[q];
+            y[q] += dt * vy[q];
+            om[q] += dtirotate * tq[q];
         }
     }
     if open {
