@@ -129,6 +129,8 @@ fn opening<'a>(forces_box: &LeesEdwards, list: Reference<'a>, candidates: Refere
 /// `lammps_tilt_lag`): the region starts it at pass 2. The caller updates `sim.step`,
 /// `sim.time` and `sim.boundary` from the result.
 pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: bool) -> Region {
+    // a region always completes its first step (the loop below has no test before it)
+    assert!(steps > 0, "a region runs at least one step");
     let threads = threads.max(1);
     let n = sim.particles.len();
     let m = sim.list.len();
