@@ -112,8 +112,9 @@ pub struct Kinematics {
 
 impl Kinematics {
     /// x, y, vx, vy in one load (a 256-bit vector where the target has one). The record must
-    /// not be written concurrently: in a parallel region its owner writes it only in pass 1,
-    /// which a barrier separates from the pair pass that reads it.
+    /// not be written concurrently: in a parallel region its owner writes it only in the pass
+    /// over its particles (the step's opening), which a barrier separates from the pair pass
+    /// that reads it.
     #[inline(always)]
     pub fn position_velocity(&self) -> [f64; 4] {
         // SAFETY: the four fields are consecutive f64-sized atomics at the start of a

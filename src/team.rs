@@ -38,7 +38,7 @@ pub const CONTACT_SKIN: f64 = 0.05;
 pub enum Exit {
     /// All steps done.
     Done,
-    /// Pass 1 of the next step is done and the list must be rebuilt before pass 2.
+    /// The next step's opening is done and the list must be rebuilt before its pair pass.
     Rebuild,
     /// The last step left a non-finite velocity or spin.
     NonFinite,
@@ -125,8 +125,8 @@ fn opening<'a>(forces_box: &LeesEdwards, list: Reference<'a>, candidates: Refere
 }
 
 /// Run up to `steps` steps of `sim` on `threads` threads. With `resume_mid`, the first step's
-/// pass 1 was done before the caller rebuilt the list (and advanced the box, unless
-/// `lammps_tilt_lag`): the region starts it at pass 2. The caller updates `sim.step`,
+/// opening was done before the caller rebuilt the list (and advanced the box, unless
+/// `lammps_tilt_lag`): the region starts it at the pair pass. The caller updates `sim.step`,
 /// `sim.time` and `sim.boundary` from the result.
 pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: bool) -> Region {
     // a region always completes its first step (the loop below has no test before it)
