@@ -51,6 +51,13 @@ impl LeesEdwards {
         self.offset / self.ly
     }
 
+    /// The strain since the box offset was `offset0`, dgamma = (offset - offset0) / L_y (of
+    /// the displacement criteria in [`crate::neighbours`]).
+    #[inline]
+    pub fn strain_since(&self, offset0: f64) -> f64 {
+        (self.offset - offset0) / self.ly
+    }
+
     /// The streaming velocity u_x(y) = gamma_dot (y - y_lo) (as LAMMPS `compute temp/deform`).
     #[inline]
     pub fn streaming_vx(&self, y: f64) -> f64 {

@@ -91,7 +91,7 @@ impl PairList {
         if self.x0.len() != n {
             return None;
         }
-        Some((&self.x0, &self.y0, (b.offset - self.offset0) / b.ly))
+        Some((&self.x0, &self.y0, b.strain_since(self.offset0)))
     }
 
     /// The criterion 2 max|u| + |dgamma| r_list > skin from max |u|^2.

@@ -120,7 +120,7 @@ type Reference<'a> = Option<(&'a [f64], &'a [f64], f64)>;
 
 /// What the opening of a step whose forces see `forces_box` measures displacements from.
 fn opening<'a>(forces_box: &LeesEdwards, list: Reference<'a>, candidates: Reference<'a>) -> integrator::Opening<'a> {
-    let strain = |(x, y, offset): (&'a [f64], &'a [f64], f64)| (x, y, (forces_box.offset - offset) / forces_box.ly);
+    let strain = |(x, y, offset): (&'a [f64], &'a [f64], f64)| (x, y, forces_box.strain_since(offset));
     integrator::Opening { list: list.map(strain), candidates: candidates.map(strain) }
 }
 
@@ -244,12 +244,12 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                     break Region { steps: done, exit: Exit::NonFinite, boundary: b };
                 }
                 let u2 = max_u2.iter().map(SharedF64::get).fold(0.0, f64::max);
-                let list_strain = reference_xy.map(|(_, _, offset0)| (forces_box.offset - offset0) / forces_box.ly);
+                let list_strain = reference_xy.map(|(_, _, offset0)| forces_box.strain_since(offset0));
                 if list_strain.is_none_or(|dgamma| neighbours::rebuild_due(u2, dgamma, r_list, skin)) {
                     break Region { steps: done, exit: Exit::Rebuild, boundary: b };
                 }
                 let s2 = max_s2.iter().map(SharedF64::get).fold(0.0, f64::max);
-                let dgamma_s = offset_s.map_or(f64::INFINITY, |o| (forces_box.offset - o) / forces_box.ly);
+                let dgamma_s = offset_s.map_or(f64::INFINITY, |o| forces_box.strain_since(o));
                 choose_candidates = neighbours::rebuild_due(s2, dgamma_s, r_list, CONTACT_SKIN);
             }
             // the per-pair results are kept for the last step (what measurements read)
