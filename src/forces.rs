@@ -296,6 +296,12 @@ impl<'a> PairSet<'a> {
     pub fn is_empty(&self) -> bool {
         self.i.is_empty()
     }
+
+    /// The pairs [start, end) of the set (their record index stays the set's).
+    fn block(&self, start: usize, end: usize) -> PairSet<'a> {
+        let code = if self.code.is_empty() { self.code } else { &self.code[start..end] };
+        PairSet { i: &self.i[start..end], j: &self.j[start..end], image_x: &self.image_x[start..end], image_y: &self.image_y[start..end], code, index: self.index.map(|x| &x[start..end]) }
+    }
 }
 
 /// One thread's contact candidates ([`contact_candidates`]) copied out of the list into dense
@@ -423,12 +429,12 @@ impl Accumulator<'_> {
         self.add(tj, -o.fx, -o.fy, o.torque_j);
     }
 
-    /// [`Accumulator::add_pair`] for the pairs of a block (`i`, `j`, `code` the block's part of
-    /// the set), in pair order; without halo codes a straight scatter.
+    /// [`Accumulator::add_pair`] for the pairs of a block (`pairs`, the block's part of the
+    /// set), in pair order; without halo codes a straight scatter.
     #[inline(always)]
-    fn add_block(&mut self, b: &Block, i: &[u32], j: &[u32], code: &[[u32; 2]]) {
-        let len = i.len().min(BLOCK);
-        let j = &j[..len];
+    fn add_block(&mut self, b: &Block, pairs: &PairSet) {
+        let len = pairs.len().min(BLOCK);
+        let (i, j, code) = (&pairs.i[..len], &pairs.j[..len], pairs.code);
         if !code.is_empty() {
             let code = &code[..len];
             for u in 0..len {
@@ -507,29 +513,28 @@ pub fn pair_piece(c: &PairContext, kin: &[Kinematics], pairs: &PairSet, springs:
     let count = pairs.len();
     let springs = &mut springs[..count];
     let recording = !record.is_empty();
-    let index_of = |u: usize| pairs.index.map_or(u, |x| x[u] as usize);
     let mut b = Block::new();
     let mut start = 0;
     while start < count {
         let end = count.min(start + BLOCK);
-        let (bi, bj, imx, imy) = (&pairs.i[start..end], &pairs.j[start..end], &pairs.image_x[start..end], &pairs.image_y[start..end]);
-        let code = if pairs.code.is_empty() { &[][..] } else { &pairs.code[start..end] };
-        let len = bi.len();
+        let block = pairs.block(start, end);
+        let index_of = |u: usize| block.index.map_or(start + u, |x| x[u] as usize);
+        let len = block.len();
         if c.law.is_frictionless() {
             for u in 0..len {
-                let input = pair_input(c, kin, bi[u], bj[u], imx[u], imy[u]);
+                let input = pair_input(c, kin, block.i[u], block.j[u], block.image_x[u], block.image_y[u]);
                 let o = contact::frictionless(&c.law, &input);
                 // every pair, touching or not: a halo slot must be written each step
-                acc.add_pair(code.get(u).copied(), bi[u], bj[u], &o);
+                acc.add_pair(block.code.get(u).copied(), block.i[u], block.j[u], &o);
                 if recording {
-                    record[index_of(start + u)] = o;
+                    record[index_of(u)] = o;
                 }
             }
             start = end;
             continue;
         }
         let bs = &mut springs[start..end];
-        frictional_block(c, kin, &mut b, bi, bj, imx, imy, bs);
+        frictional_block(c, kin, &mut b, &block, bs);
         // 3: the pairs that may slide through the exact kernel (rare), then every result onto
         // its particles (and the record)
         for u in 0..len {
@@ -541,11 +546,11 @@ pub fn pair_piece(c: &PairContext, kin: &[Kinematics], pairs: &PairSet, springs:
                 (b.fx[u], b.fy[u], b.ti[u], b.tj[u], b.check[u]) = (o.fx, o.fy, o.torque_i, o.torque_j, o.sliding);
             }
         }
-        acc.add_block(&b, bi, bj, code);
+        acc.add_block(&b, &block);
         if recording {
             for u in 0..len {
                 // after the fix-up, check holds the sliding flag
-                record[index_of(start + u)] = PairOutput { fx: b.fx[u], fy: b.fy[u], torque_i: b.ti[u], torque_j: b.tj[u], touching: b.touching[u], sliding: b.check[u] };
+                record[index_of(u)] = PairOutput { fx: b.fx[u], fy: b.fy[u], torque_i: b.ti[u], torque_j: b.tj[u], touching: b.touching[u], sliding: b.check[u] };
             }
         }
         start = end;
@@ -574,11 +579,10 @@ fn pair_input(c: &PairContext, kin: &[Kinematics], a: u32, b: u32, imx: f64, imy
 /// Steps 1 and 2 of one block of at most [`BLOCK`] frictional pairs (the block's part of the
 /// set: particles, image codes, springs): geometry, then the kernel; the springs of the pairs
 /// that stick (or do not touch) are updated.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, i: &[u32], j: &[u32], imx: &[f64], imy: &[f64], springs: &mut [[f64; 2]]) {
-    let k = i.len().min(BLOCK);
-    let (j, imx, imy, springs) = (&j[..k], &imx[..k], &imy[..k], &mut springs[..k]);
+fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, pairs: &PairSet, springs: &mut [[f64; 2]]) {
+    let k = pairs.len().min(BLOCK);
+    let (i, j, imx, imy, springs) = (&pairs.i[..k], &pairs.j[..k], &pairs.image_x[..k], &pairs.image_y[..k], &mut springs[..k]);
     // 1: geometry of every pair into the block; no store address depends on a loaded value, so
     // the (cache-missing) loads of many pairs are in flight together
     for u in 0..k {
