@@ -12,6 +12,7 @@
 
 use crate::boundary::{Image, LeesEdwards};
 use crate::state::Particles;
+use rayon::prelude::*;
 
 /// The Verlet pair list with the per-pair contact history and the per-particle incidence.
 #[derive(Clone, Debug, Default)]
@@ -101,16 +102,22 @@ impl PairList {
 
     /// Wrap particles into the box, then build the list and carry the springs over.
     pub fn rebuild(&mut self, p: &mut Particles, b: &mut LeesEdwards) {
+        self.rebuild_on(p, b, 1);
+    }
+
+    /// [`PairList::rebuild`] with the pair search and the spring carry split over `threads`
+    /// (of the rayon pool) by particle and pair ranges; the pieces are joined in order, so the
+    /// list is the same for any thread count.
+    pub fn rebuild_on(&mut self, p: &mut Particles, b: &mut LeesEdwards, threads: usize) {
         let (old_i, old_j, old_spring) = (std::mem::take(&mut self.i), std::mem::take(&mut self.j), std::mem::take(&mut self.spring));
         b.wrap_all(&mut p.x, &mut p.y, &mut p.vx);
         b.wrap_offset();
         self.r_list = 2.0 * p.max_radius() + self.skin;
-        self.image_x.clear();
-        self.image_y.clear();
         let ncx = (b.lx / self.r_list).floor() as usize;
         let ncy = (b.ly / self.r_list).floor() as usize;
+        let threads = threads.clamp(1, p.len().max(1));
         let mut order = None;
-        if ncx >= 3 && ncy >= 3 {
+        let found = if ncx >= 3 && ncy >= 3 {
             let mut keys: Vec<u32> = (0..p.len()).map(|k| cell_key(p.x[k], p.y[k], b, ncx, ncy)).collect();
             let (start, by_cell) = counting_sort(&keys, ncx * ncy);
             let members = if self.sort_particles {
@@ -125,10 +132,17 @@ impl PairList {
             } else {
                 Some(&by_cell[..])
             };
-            self.build_cells(p, b, ncx, ncy, &keys, &start, members);
+            let cells = Cells { ncx, ncy, keys: &keys, start: &start, members };
+            let (p, b, r_list, skin) = (&*p, &*b, self.r_list, self.skin);
+            let piece = p.len().div_ceil(threads);
+            (0..threads)
+                .into_par_iter()
+                .map(|t| cells.search(p, b, t * piece..((t + 1) * piece).min(p.len()), r_list, skin))
+                .collect()
         } else {
-            self.build_brute_force(p, b);
-        }
+            vec![search_brute_force(p, b, self.skin)]
+        };
+        self.join(found);
         // old index -> new index (the sort's inverse)
         let new_index = order.map(|order| {
             let mut inv = vec![0u32; order.len()];
@@ -138,7 +152,8 @@ impl PairList {
             inv
         });
         let old = SpringsByIndex::new(&old_i, &old_j, &old_spring, new_index.as_deref(), p.len());
-        self.spring = old.carry(&self.i, &self.j);
+        let (i, j) = (&self.i, &self.j);
+        self.spring = (0..i.len()).into_par_iter().with_min_len(i.len().div_ceil(threads).max(1)).map(|k| old.spring_of(i[k], j[k])).collect();
         self.build_incidence(p.len());
         self.x0 = p.x.clone();
         self.y0 = p.y.clone();
@@ -146,89 +161,23 @@ impl PairList {
         self.builds += 1;
     }
 
-    fn push_if_near(&mut self, p: &Particles, b: &LeesEdwards, a: usize, c: usize) {
-        let (dx, dy, im) = b.minimum_image(p.x[a] - p.x[c], p.y[a] - p.y[c]);
-        self.push_if_within(p, a, c, dx, dy, im);
-    }
-
-    /// List the pair (a, c) with displacement (dx, dy) to c's image `im` if it is within the
-    /// list cutoff (only one image can be: each periodic side exceeds twice the cutoff).
-    #[inline]
-    fn push_if_within(&mut self, p: &Particles, a: usize, c: usize, dx: f64, dy: f64, im: Image) {
-        let cut = p.radius[a] + p.radius[c] + self.skin;
-        if dx * dx + dy * dy < cut * cut {
-            self.i.push(a as u32);
-            self.j.push(c as u32);
-            self.image_x.push(im.nx as f64);
-            self.image_y.push(im.ny as f64);
+    /// The pair arrays from the search's pieces, in piece order.
+    fn join(&mut self, found: Vec<Found>) {
+        let total = found.iter().map(|f| f.i.len()).sum();
+        let (i, j, image_x, image_y) = (&mut self.i, &mut self.j, &mut self.image_x, &mut self.image_y);
+        for v in [&mut *i, &mut *j] {
+            v.clear();
+            v.reserve(total);
         }
-    }
-
-    fn build_brute_force(&mut self, p: &Particles, b: &LeesEdwards) {
-        for a in 0..p.len() {
-            for c in a + 1..p.len() {
-                self.push_if_near(p, b, a, c);
-            }
+        for v in [&mut *image_x, &mut *image_y] {
+            v.clear();
+            v.reserve(total);
         }
-    }
-
-    /// The cell list search, given each particle's [`cell_key`] and the cells' starts in the
-    /// particles ordered by cell. With `members` None the particles are in cell order (as the
-    /// sort leaves them), so a cell's particles are one index range; otherwise `members` lists
-    /// them by cell. Either way each particle a meets its neighbours m > a in the same order:
-    /// rows below to above, columns left to right, m ascending.
-    #[allow(clippy::too_many_arguments)]
-    fn build_cells(&mut self, p: &Particles, b: &LeesEdwards, ncx: usize, ncy: usize, keys: &[u32], start: &[u32], members: Option<&[u32]>) {
-        let wx = b.lx / ncx as f64;
-        for a in 0..p.len() {
-            let cy = (keys[a] as usize / ncx) as isize;
-            for dyc in -1isize..=1 {
-                let mut row = cy + dyc;
-                // j's image across y sits at x_j + n_y offset: search around x_a - n_y offset
-                let mut ny = 0.0;
-                if row < 0 {
-                    if !b.periodic_y {
-                        continue;
-                    }
-                    row += ncy as isize;
-                    ny = -1.0;
-                } else if row >= ncy as isize {
-                    if !b.periodic_y {
-                        continue;
-                    }
-                    row -= ncy as isize;
-                    ny = 1.0;
-                }
-                let xc = p.x[a] - ny * b.offset;
-                let first = ((xc - self.r_list) / wx).floor() as isize;
-                let last = ((xc + self.r_list) / wx).floor() as isize;
-                // the column wrapped into the box and its image number, stepped along (one
-                // integer division per row, not per cell)
-                let (mut column, mut nx) = (first.rem_euclid(ncx as isize) as usize, first.div_euclid(ncx as isize) as i32);
-                for _ in first..=last {
-                    let c = serpentine(row as usize, column, ncx);
-                    // the cell's image: its particles' images near a are shifted by this
-                    let im = Image { nx, ny: ny as i32 };
-                    let (sx, sy) = b.shift(im);
-                    column += 1;
-                    if column == ncx {
-                        (column, nx) = (0, nx + 1);
-                    }
-                    let (from, to) = (start[c] as usize, start[c + 1] as usize);
-                    let mut near = |m: usize| {
-                        let (dx, dy) = (p.x[a] - p.x[m] - sx, p.y[a] - p.y[m] - sy);
-                        self.push_if_within(p, a, m, dx, dy, im);
-                    };
-                    // a cell's particles in increasing index order: those above a are a suffix
-                    match members {
-                        None => (from.max(a + 1)..to).for_each(&mut near),
-                        Some(members) => {
-                            let cell = &members[from..to];
-                            cell[cell.partition_point(|&m| m as usize <= a)..].iter().for_each(|&m| near(m as usize));
-                        }
-                    }
-                }
-            }
+        for f in found {
+            i.extend_from_slice(&f.i);
+            j.extend_from_slice(&f.j);
+            image_x.extend_from_slice(&f.image_x);
+            image_y.extend_from_slice(&f.image_y);
         }
     }
 
@@ -253,6 +202,115 @@ impl PairList {
         }
         self.incidence_start = start;
         self.incidence = inc;
+    }
+}
+
+/// The pairs a search found for a range of particles, in list order.
+#[derive(Default)]
+struct Found {
+    i: Vec<u32>,
+    j: Vec<u32>,
+    image_x: Vec<f64>,
+    image_y: Vec<f64>,
+}
+
+impl Found {
+    /// List the pair (a, c) with displacement (dx, dy) to c's image `im` if it is within the
+    /// list cutoff (only one image can be: each periodic side exceeds twice the cutoff).
+    #[inline]
+    fn push_if_within(&mut self, p: &Particles, skin: f64, a: usize, c: usize, dx: f64, dy: f64, im: Image) {
+        let cut = p.radius[a] + p.radius[c] + skin;
+        if dx * dx + dy * dy < cut * cut {
+            self.i.push(a as u32);
+            self.j.push(c as u32);
+            self.image_x.push(im.nx as f64);
+            self.image_y.push(im.ny as f64);
+        }
+    }
+}
+
+/// Every pair by minimum image (boxes too small for three cells a side).
+fn search_brute_force(p: &Particles, b: &LeesEdwards, skin: f64) -> Found {
+    let mut found = Found::default();
+    for a in 0..p.len() {
+        for c in a + 1..p.len() {
+            let (dx, dy, im) = b.minimum_image(p.x[a] - p.x[c], p.y[a] - p.y[c]);
+            found.push_if_within(p, skin, a, c, dx, dy, im);
+        }
+    }
+    found
+}
+
+/// The cell grid of a build: each particle's [`cell_key`] and the cells' starts in the
+/// particles ordered by cell. With `members` None the particles are in cell order (as the sort
+/// leaves them), so a cell's particles are one index range; otherwise `members` lists them by
+/// cell.
+struct Cells<'a> {
+    ncx: usize,
+    ncy: usize,
+    keys: &'a [u32],
+    start: &'a [u32],
+    members: Option<&'a [u32]>,
+}
+
+impl Cells<'_> {
+    /// The listed pairs (a, m > a) of the particles a in `particles`. Each a meets its
+    /// neighbours in the same order: rows below to above, columns left to right, m ascending.
+    fn search(&self, p: &Particles, b: &LeesEdwards, particles: std::ops::Range<usize>, r_list: f64, skin: f64) -> Found {
+        let (ncx, ncy, start) = (self.ncx, self.ncy, self.start);
+        let wx = b.lx / ncx as f64;
+        let mut found = Found::default();
+        for a in particles {
+            let cy = (self.keys[a] as usize / ncx) as isize;
+            for dyc in -1isize..=1 {
+                let mut row = cy + dyc;
+                // j's image across y sits at x_j + n_y offset: search around x_a - n_y offset
+                let mut ny = 0.0;
+                if row < 0 {
+                    if !b.periodic_y {
+                        continue;
+                    }
+                    row += ncy as isize;
+                    ny = -1.0;
+                } else if row >= ncy as isize {
+                    if !b.periodic_y {
+                        continue;
+                    }
+                    row -= ncy as isize;
+                    ny = 1.0;
+                }
+                let xc = p.x[a] - ny * b.offset;
+                let first = ((xc - r_list) / wx).floor() as isize;
+                let last = ((xc + r_list) / wx).floor() as isize;
+                // the column wrapped into the box and its image number, stepped along (one
+                // integer division per row, not per cell)
+                let (mut column, mut nx) = (first.rem_euclid(ncx as isize) as usize, first.div_euclid(ncx as isize) as i32);
+                for _ in first..=last {
+                    let c = serpentine(row as usize, column, ncx);
+                    // the cell's image: its particles' images near a are shifted by this
+                    let im = Image { nx, ny: ny as i32 };
+                    let (sx, sy) = b.shift(im);
+                    column += 1;
+                    if column == ncx {
+                        (column, nx) = (0, nx + 1);
+                    }
+                    let (from, to) = (start[c] as usize, start[c + 1] as usize);
+                    let mut near = |m: usize| {
+                        let (dx, dy) = (p.x[a] - p.x[m] - sx, p.y[a] - p.y[m] - sy);
+                        found.push_if_within(p, skin, a, m, dx, dy, im);
+                    };
+                    // a cell's particles in increasing index order: those above a are a suffix
+                    match self.members {
+                        None => (from.max(a + 1)..to).for_each(&mut near),
+                        Some(members) => {
+                            let cell = &members[from..to];
+                            cell[cell.partition_point(|&m| m as usize <= a)..].iter().for_each(|&m| near(m as usize));
+                        }
+                    }
+                }
+            }
+        }
+        found
     }
 }
 
@@ -284,20 +342,15 @@ impl SpringsByIndex {
         SpringsByIndex { start, other, spring }
     }
 
-    /// The springs of the new pairs (i, j), oriented i-j; zero for a pair without one.
-    fn carry(&self, li: &[u32], lj: &[u32]) -> Vec<[f64; 2]> {
-        (0..li.len())
-            .map(|k| {
-                let (a, c) = (li[k], lj[k]);
-                let (lo, hi) = (a.min(c), a.max(c));
-                let r = &self.start[lo as usize..lo as usize + 2];
-                match (r[0] as usize..r[1] as usize).find(|&e| self.other[e] == hi) {
-                    Some(e) if a < c => self.spring[e],
-                    Some(e) => [-self.spring[e][0], -self.spring[e][1]],
-                    None => [0.0, 0.0],
-                }
-            })
-            .collect()
+    /// The spring of the new pair (a, c), oriented a-c; zero for a pair without one.
+    fn spring_of(&self, a: u32, c: u32) -> [f64; 2] {
+        let (lo, hi) = (a.min(c), a.max(c));
+        let r = &self.start[lo as usize..lo as usize + 2];
+        match (r[0] as usize..r[1] as usize).find(|&e| self.other[e] == hi) {
+            Some(e) if a < c => self.spring[e],
+            Some(e) => [-self.spring[e][0], -self.spring[e][1]],
+            None => [0.0, 0.0],
+        }
     }
 }
 

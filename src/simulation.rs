@@ -157,7 +157,7 @@ impl Simulation {
                     if !self.lammps_tilt_lag {
                         self.boundary.advance(self.dt);
                     }
-                    self.list.rebuild(&mut self.particles, &mut self.boundary);
+                    self.list.rebuild_on(&mut self.particles, &mut self.boundary, threads);
                     mid = true;
                 }
             }
