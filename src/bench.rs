@@ -102,29 +102,74 @@ pub struct EngineRun {
 /// Run `steps` steps, sampling sigma every [`SAMPLE_EVERY`] steps; the wall time includes
 /// the samples (about 1 % of the steps) but not the preparation.
 pub fn run_engine(sim: &mut Simulation, steps: u64) -> Result<EngineRun> {
-    let builds0 = sim.list.builds;
-    let mut sigma = Vec::with_capacity((steps / SAMPLE_EVERY) as usize + 1);
-    let cpu0 = process_cpu_s();
-    let t = Instant::now();
-    sim.run_sampled(steps, SAMPLE_EVERY, |s| {
-        sigma.push(measure::stress(s).shear());
+    let mut tally = Tally::new(sim, steps);
+    tally.run(sim, steps)?;
+    Ok(tally.finish(sim))
+}
+
+/// Steps of one turn when two engine runs alternate ([`race`]): a multiple of
+/// [`SAMPLE_EVERY`], so each run samples at the same steps as in one piece.
+pub const TURN_STEPS: u64 = 500;
+
+/// An engine run in progress: its samples and the clocks of the stretches run so far.
+struct Tally {
+    steps: u64,
+    wall_s: f64,
+    cpu_s: f64,
+    sigma: Vec<f64>,
+    builds0: u64,
+}
+
+impl Tally {
+    fn new(sim: &Simulation, steps: u64) -> Self {
+        Tally { steps: 0, wall_s: 0.0, cpu_s: 0.0, sigma: Vec::with_capacity((steps / SAMPLE_EVERY) as usize + 1), builds0: sim.list.builds }
+    }
+
+    /// Run `steps` more steps, timed.
+    fn run(&mut self, sim: &mut Simulation, steps: u64) -> Result<()> {
+        let cpu0 = process_cpu_s();
+        let t = Instant::now();
+        let sigma = &mut self.sigma;
+        sim.run_sampled(steps, SAMPLE_EVERY, |s| {
+            sigma.push(measure::stress(s).shear());
+            Ok(())
+        })?;
+        self.wall_s += t.elapsed().as_secs_f64();
+        self.cpu_s += process_cpu_s() - cpu0;
+        self.steps += steps;
         Ok(())
-    })?;
-    let wall_s = t.elapsed().as_secs_f64();
-    let cpu_s = process_cpu_s() - cpu0;
-    let me = stats::mean_error(&sigma, stats_blocks(sigma.len()));
-    Ok(EngineRun {
-        steps,
-        wall_s,
-        cpu_s,
-        atom_steps_per_s: sim.particles.len() as f64 * steps as f64 / wall_s,
-        sigma_mean: me.mean,
-        sigma_sem: me.sem,
-        samples: sigma.len(),
-        list_builds: sim.list.builds - builds0,
-        pairs_listed: sim.list.len(),
-        state_hash: state_hash(sim),
-    })
+    }
+
+    fn finish(self, sim: &Simulation) -> EngineRun {
+        let me = stats::mean_error(&self.sigma, stats_blocks(self.sigma.len()));
+        EngineRun {
+            steps: self.steps,
+            wall_s: self.wall_s,
+            cpu_s: self.cpu_s,
+            atom_steps_per_s: sim.particles.len() as f64 * self.steps as f64 / self.wall_s,
+            sigma_mean: me.mean,
+            sigma_sem: me.sem,
+            samples: self.sigma.len(),
+            list_builds: sim.list.builds - self.builds0,
+            pairs_listed: sim.list.len(),
+            state_hash: state_hash(sim),
+        }
+    }
+}
+
+/// Two engine runs of `steps` steps each (`a` on the pool's threads, `b` on one, say), taking
+/// turns of [`TURN_STEPS`]: each turn of one sits next to a turn of the other, so a drift of
+/// the machine's speed over the minutes falls on both alike and their ratio is fair.
+pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64) -> Result<(EngineRun, EngineRun)> {
+    let (mut ta, mut tb) = (Tally::new(a, steps), Tally::new(b, steps));
+    let mut done = 0;
+    while done < steps {
+        let turn = TURN_STEPS.min(steps - done);
+        ta.run(a, turn)?;
+        tb.run(b, turn)?;
+        done += turn;
+    }
+    Ok((ta.finish(a), tb.finish(b)))
 }
 
 /// utime + stime of this process from /proc/self/stat, seconds (NaN if unavailable).
@@ -229,6 +274,12 @@ pub struct Race {
     pub lammps_1rank_sigma_mean: Option<f64>,
     pub lammps_2rank_sigma_mean: Option<f64>,
     pub ratio_vs_best_lammps: Option<f64>,
+    /// With more than one thread: the same scene on one thread in the same invocation, in
+    /// turns with the threaded run ([`run_engines_in_turns`]), and the threaded run's speed-up
+    /// over it. Equal state hashes show the two runs are bit-identical.
+    pub engine_1thread_atom_steps_per_s: Option<f64>,
+    pub engine_1thread_state_hash: Option<String>,
+    pub thread_speedup: Option<f64>,
     pub prepare_s: f64,
 }
 
@@ -250,7 +301,14 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         let _ = std::fs::remove_dir_all(&dir);
         lammps = runs?;
     }
-    let e = run_engine(&mut sim, req.steps)?;
+    let (e, single) = if threads > 1 {
+        let mut one = sim.clone();
+        one.execution = Execution::Serial;
+        let (e, single) = run_engines_in_turns(&mut sim, &mut one, req.steps)?;
+        (e, Some(single))
+    } else {
+        (run_engine(&mut sim, req.steps)?, None)
+    };
     let best = lammps.iter().map(|l| l.atom_steps_per_s).fold(f64::NAN, f64::max);
     let get = |r: usize, f: fn(&LammpsRun) -> f64| lammps.iter().find(|l| l.ranks == r).map(f);
     Ok(Race {
@@ -270,6 +328,9 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         lammps_1rank_sigma_mean: get(1, |l| l.sigma_mean),
         lammps_2rank_sigma_mean: get(2, |l| l.sigma_mean),
         ratio_vs_best_lammps: if against_lammps { Some(e.atom_steps_per_s / best) } else { None },
+        engine_1thread_atom_steps_per_s: single.as_ref().map(|s| s.atom_steps_per_s),
+        thread_speedup: single.as_ref().map(|s| e.atom_steps_per_s / s.atom_steps_per_s),
+        engine_1thread_state_hash: single.map(|s| s.state_hash),
         prepare_s,
     })
 }

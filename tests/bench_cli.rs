@@ -72,3 +72,22 @@ fn small_run_prints_the_race_keys_as_json() {
     assert_eq!(v["threads"], 1);
     assert!(v["engine_atom_steps_per_s"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn threaded_race_also_runs_one_thread_in_turns_and_both_end_in_the_same_state() {
+    // 4000 disks: two pieces of MIN_PARTICLES_PER_THREAD, so the threaded run is parallel;
+    // 600 steps: a full turn and a short one
+    let out = Command::new(env!("CARGO_BIN_EXE_fricjam"))
+        .args(["bench", "--n", "4000", "--steps", "600", "--threads", "2", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["threads"], 2);
+    let hash = v["engine_state_hash"].as_str().unwrap();
+    assert_eq!(v["engine_1thread_state_hash"].as_str(), Some(hash), "1 and 2 threads must be bit-identical");
+    let (two, one) = (v["engine_atom_steps_per_s"].as_f64().unwrap(), v["engine_1thread_atom_steps_per_s"].as_f64().unwrap());
+    assert!(two > 0.0 && one > 0.0);
+    // the printed speed-up is the ratio of the two printed speeds (round-off only)
+    assert!((v["thread_speedup"].as_f64().unwrap() - two / one).abs() <= 1e-12 * two / one);
+}

@@ -89,6 +89,14 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
         r.engine_atom_steps_per_s, r.threads, r.engine_wall_s, r.engine_cpu_s, r.engine_list_builds, r.engine_pairs_listed,
         r.engine_sigma_mean, r.engine_sigma_sem, r.engine_state_hash
     );
+    if let (Some(one), Some(x), Some(hash)) = (r.engine_1thread_atom_steps_per_s, r.thread_speedup, &r.engine_1thread_state_hash) {
+        let same = if *hash == r.engine_state_hash { "bit-identical" } else { "DIFFERENT" };
+        println!(
+            "engine 1 thr  {one:>10.3e} atom-steps/s  (same scene, in turns of {} steps with the run above; state {hash}, {same})",
+            bench::TURN_STEPS
+        );
+        println!("{} threads over 1 thread: {x:.2}", r.threads);
+    }
     for (label, s, sig) in [
         ("LAMMPS 1 rank", r.lammps_1rank_atom_steps_per_s, r.lammps_1rank_sigma_mean),
         ("LAMMPS 2 rank", r.lammps_2rank_atom_steps_per_s, r.lammps_2rank_sigma_mean),
