@@ -539,8 +539,9 @@ pub fn pair_piece(c: &PairContext, kin: &[Kinematics], pairs: &PairSet, springs:
         // its particles (and the record)
         for u in 0..len {
             if b.check[u] {
-                let p = PairInput { dx: b.dx[u], dy: b.dy[u], dvx: b.dvx[u], dvy: b.dvy[u], omega_i: b.wi[u], omega_j: b.wj[u], radius_i: b.ri[u], radius_j: b.rj[u] };
-                let mut spring = [b.s0[u], b.s1[u]];
+                // the kernel left such a pair's spring as it was; its input again, bit for bit
+                let p = pair_input(c, kin, block.i[u], block.j[u], block.image_x[u], block.image_y[u]);
+                let mut spring = bs[u];
                 let o = contact::frictional(&c.law, &p, &mut spring, c.dt, c.advance_history);
                 bs[u] = spring;
                 (b.fx[u], b.fy[u], b.ti[u], b.tj[u], b.check[u]) = (o.fx, o.fy, o.torque_i, o.torque_j, o.sliding);
@@ -577,15 +578,35 @@ fn pair_input(c: &PairContext, kin: &[Kinematics], a: u32, b: u32, imx: f64, imy
 }
 
 /// Steps 1 and 2 of one block of at most [`BLOCK`] frictional pairs (the block's part of the
-/// set: particles, image codes, springs): geometry, then the kernel; the springs of the pairs
-/// that stick (or do not touch) are updated.
+/// set: particles, image codes, springs): geometry, then the kernel. The block gets each pair's
+/// forces, torques and flags; the springs of the pairs that stick (or do not touch) are
+/// updated, those of the flagged pairs left for the exact kernel.
 #[inline(always)]
 fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, pairs: &PairSet, springs: &mut [[f64; 2]]) {
     let k = pairs.len().min(BLOCK);
     let (i, j, imx, imy, springs) = (&pairs.i[..k], &pairs.j[..k], &pairs.image_x[..k], &pairs.image_y[..k], &mut springs[..k]);
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    let from = 0;
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    let from = {
+        // groups of four pairs in 256-bit registers, the rest below
+        let grouped = k / lanes::WIDTH * lanes::WIDTH;
+        for u in (0..grouped).step_by(lanes::WIDTH) {
+            // SAFETY: AVX2 is enabled for the whole build (cfg above); the group's indices
+            // are checked
+            unsafe {
+                if c.advance_history {
+                    lanes::sticking_group::<true>(c, kin, b, u, pairs, springs)
+                } else {
+                    lanes::sticking_group::<false>(c, kin, b, u, pairs, springs)
+                }
+            }
+        }
+        grouped
+    };
     // 1: geometry of every pair into the block; no store address depends on a loaded value, so
     // the (cache-missing) loads of many pairs are in flight together
-    for u in 0..k {
+    for u in from..k {
         let p = pair_input(c, kin, i[u], j[u], imx[u], imy[u]);
         b.dx[u] = p.dx;
         b.dy[u] = p.dy;
@@ -600,14 +621,19 @@ fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, pairs: &
     }
     // 2: the contact law on the whole block, straight-line code, non-touching pairs masked
     if c.advance_history {
-        sticking_kernel::<true>(&c.law, c.dt, b, k);
+        sticking_kernel::<true>(&c.law, c.dt, b, from, k);
     } else {
-        sticking_kernel::<false>(&c.law, c.dt, b, k);
+        sticking_kernel::<false>(&c.law, c.dt, b, from, k);
     }
-    for u in 0..k {
-        springs[u] = [b.n0[u], b.n1[u]];
+    for u in from..k {
+        if !b.check[u] {
+            springs[u] = [b.n0[u], b.n1[u]];
+        }
     }
 }
+
+/// The factor of the conservative stick test (see [`sticking_kernel`]).
+const STICK_MARGIN: f64 = 1.0 - 1e-9;
 
 /// [`contact::frictional`] on the pairs of a block, assuming they stick, with a flag on each
 /// touching pair that might slide. Bit for bit the arithmetic of the kernel for a pair that
@@ -618,11 +644,11 @@ fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, pairs: &
 /// inside the 1e-9 margin, so a pair not flagged does not slide. Flagged pairs (and any
 /// non-finite case) are redone by the exact kernel.
 #[inline(always)]
-fn sticking_kernel<const ADVANCE: bool>(law: &ContactLaw, dt: f64, b: &mut Block, k: usize) {
+fn sticking_kernel<const ADVANCE: bool>(law: &ContactLaw, dt: f64, b: &mut Block, from: usize, k: usize) {
     let ContactLaw { kn, kt, gamma_n, gamma_t, mu } = *law;
-    let margin = 1.0 - 1e-9;
+    let margin = STICK_MARGIN;
     let k = k.min(BLOCK);
-    for q in 0..k {
+    for q in from..k {
         let (dx, dy) = (b.dx[q], b.dy[q]);
         let rsq = dx * dx + dy * dy;
         let radsum = b.ri[q] + b.rj[q];
@@ -663,6 +689,124 @@ fn sticking_kernel<const ADVANCE: bool>(law: &ContactLaw, dt: f64, b: &mut Block
         b.fy[q] = keep(dy * ccel + fs2);
         b.ti[q] = keep(-b.ri[q] * tor3);
         b.tj[q] = keep(-b.rj[q] * tor3);
+    }
+}
+
+/// [`sticking_kernel`] on four pairs at a time in 256-bit registers (AVX2), their geometry read
+/// straight from the kinematics records: the same IEEE operations in the same order lane by
+/// lane (no fused multiply-add), so the same bits, without the block's input arrays.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+mod lanes {
+    use super::{Block, ContactLaw, Kinematics, PairContext, PairSet, STICK_MARGIN};
+    use std::arch::x86_64::*;
+
+    pub const WIDTH: usize = 4;
+
+    /// The first four f64 of a record (x, y, vx, vy) and the next two (omega, radius).
+    #[inline(always)]
+    unsafe fn record(kin: &[Kinematics], k: u32) -> (__m256d, __m128d) {
+        // SAFETY (caller): no thread writes a record during a pair pass (see
+        // Kinematics::position_velocity); the record is 64-byte aligned and holds six f64
+        let p = (&kin[k as usize] as *const Kinematics).cast::<f64>();
+        (_mm256_load_pd(p), _mm_load_pd(p.add(4)))
+    }
+
+    /// Lane l of the result is lane `l` of the four records' differences (x, y, vx, vy): the
+    /// 4 x 4 transpose of `d`.
+    #[inline(always)]
+    unsafe fn transpose(d: [__m256d; 4]) -> [__m256d; 4] {
+        let t0 = _mm256_unpacklo_pd(d[0], d[1]);
+        let t1 = _mm256_unpackhi_pd(d[0], d[1]);
+        let t2 = _mm256_unpacklo_pd(d[2], d[3]);
+        let t3 = _mm256_unpackhi_pd(d[2], d[3]);
+        [_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20), _mm256_permute2f128_pd(t0, t2, 0x31), _mm256_permute2f128_pd(t1, t3, 0x31)]
+    }
+
+    /// (omega, radius) of four records as the vectors of the four omegas and the four radii.
+    #[inline(always)]
+    unsafe fn omega_radius(w: [__m128d; 4]) -> (__m256d, __m256d) {
+        let a02 = _mm256_insertf128_pd(_mm256_castpd128_pd256(w[0]), w[2], 1);
+        let a13 = _mm256_insertf128_pd(_mm256_castpd128_pd256(w[1]), w[3], 1);
+        (_mm256_unpacklo_pd(a02, a13), _mm256_unpackhi_pd(a02, a13))
+    }
+
+    /// Steps 1 and 2 of [`super::frictional_block`] for the pairs [u, u + 4) of the block.
+    #[inline(always)]
+    pub unsafe fn sticking_group<const ADVANCE: bool>(c: &PairContext, kin: &[Kinematics], b: &mut Block, u: usize, pairs: &PairSet, springs: &mut [[f64; 2]]) {
+        let (i, j) = (&pairs.i[u..u + WIDTH], &pairs.j[u..u + WIDTH]);
+        let (imx, imy) = (&pairs.image_x[u..u + WIDTH], &pairs.image_y[u..u + WIDTH]);
+        let springs = &mut springs[u..u + WIDTH];
+        let (add, sub, mul, div) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b), |a, b| _mm256_div_pd(a, b));
+        let splat = |v: f64| _mm256_set1_pd(v);
+        // geometry, as pair_input: (record_i - record_j) - shift
+        let ri_rec = [record(kin, i[0]), record(kin, i[1]), record(kin, i[2]), record(kin, i[3])];
+        let rj_rec = [record(kin, j[0]), record(kin, j[1]), record(kin, j[2]), record(kin, j[3])];
+        let [ddx, ddy, ddvx, ddvy] = transpose(std::array::from_fn(|l| sub(ri_rec[l].0, rj_rec[l].0)));
+        let (nx, ny) = (_mm256_loadu_pd(imx.as_ptr()), _mm256_loadu_pd(imy.as_ptr()));
+        let dx = sub(ddx, add(mul(nx, splat(c.lx)), mul(ny, splat(c.offset))));
+        let dy = sub(ddy, mul(ny, splat(c.ly)));
+        let dvx = sub(ddvx, mul(ny, splat(c.vjump)));
+        let dvy = sub(ddvy, splat(0.0));
+        let (wi, rad_i) = omega_radius(std::array::from_fn(|l| ri_rec[l].1));
+        let (wj, rad_j) = omega_radius(std::array::from_fn(|l| rj_rec[l].1));
+        // the springs (s0, s1) of the four pairs, de-interleaved
+        let sp = springs.as_mut_ptr().cast::<f64>();
+        let (l0, l1) = (_mm256_loadu_pd(sp), _mm256_loadu_pd(sp.add(4)));
+        const SWAP_MIDDLE: i32 = 0b11_01_10_00;
+        let s0 = _mm256_permute4x64_pd(_mm256_unpacklo_pd(l0, l1), SWAP_MIDDLE);
+        let s1 = _mm256_permute4x64_pd(_mm256_unpackhi_pd(l0, l1), SWAP_MIDDLE);
+
+        // the kernel, operation for operation as sticking_kernel
+        let ContactLaw { kn, kt, gamma_n, gamma_t, mu } = c.law;
+        let sign = splat(-0.0);
+        let neg = |a| _mm256_xor_pd(a, sign);
+        let rsq = add(mul(dx, dx), mul(dy, dy));
+        let radsum = add(rad_i, rad_j);
+        let touching = _mm256_cmp_pd(rsq, mul(radsum, radsum), _CMP_NGE_UQ);
+        let r = _mm256_sqrt_pd(rsq);
+        let rinv = div(splat(1.0), r);
+        let rsqinv = div(splat(1.0), rsq);
+        let vnnr = add(mul(dvx, dx), mul(dvy, dy));
+        let vt1 = sub(dvx, mul(mul(dx, vnnr), rsqinv));
+        let vt2 = sub(dvy, mul(mul(dy, vnnr), rsqinv));
+        let wr3 = mul(add(mul(rad_i, wi), mul(rad_j, wj)), rinv);
+        let damp = mul(mul(splat(gamma_n), vnnr), rsqinv);
+        let ccel = sub(mul(mul(splat(kn), sub(radsum, r)), rinv), damp);
+        let vtr1 = add(vt1, mul(dy, wr3));
+        let vtr2 = sub(vt2, mul(dx, wr3));
+        let (mut a0, mut a1) = (s0, s1);
+        if ADVANCE {
+            a0 = add(a0, mul(vtr1, splat(c.dt)));
+            a1 = add(a1, mul(vtr2, splat(c.dt)));
+        }
+        let rsht = mul(add(mul(a0, dx), mul(a1, dy)), rsqinv);
+        if ADVANCE {
+            a0 = sub(a0, mul(rsht, dx));
+            a1 = sub(a1, mul(rsht, dy));
+        }
+        let fs1 = neg(add(mul(splat(kt), a0), mul(splat(gamma_t), vtr1)));
+        let fs2 = neg(add(mul(splat(kt), a1), mul(splat(gamma_t), vtr2)));
+        let fnorm = mul(splat(mu), _mm256_andnot_pd(sign, mul(ccel, r)));
+        let limit = mul(mul(fnorm, fnorm), splat(STICK_MARGIN));
+        let below = _mm256_cmp_pd(add(mul(fs1, fs1), mul(fs2, fs2)), limit, _CMP_LT_OQ);
+        let sticks = _mm256_and_pd(below, _mm256_cmp_pd(limit, splat(f64::MIN_POSITIVE), _CMP_GE_OQ));
+        let tor3 = mul(rinv, sub(mul(dx, fs2), mul(dy, fs1)));
+        let check = _mm256_andnot_pd(sticks, touching);
+        let keep = |v| _mm256_and_pd(touching, v);
+        _mm256_storeu_pd(b.fx[u..u + WIDTH].as_mut_ptr(), keep(add(mul(dx, ccel), fs1)));
+        _mm256_storeu_pd(b.fy[u..u + WIDTH].as_mut_ptr(), keep(add(mul(dy, ccel), fs2)));
+        _mm256_storeu_pd(b.ti[u..u + WIDTH].as_mut_ptr(), keep(mul(neg(rad_i), tor3)));
+        _mm256_storeu_pd(b.tj[u..u + WIDTH].as_mut_ptr(), keep(mul(neg(rad_j), tor3)));
+        let (touch_bits, check_bits) = (_mm256_movemask_pd(touching), _mm256_movemask_pd(check));
+        for l in 0..WIDTH {
+            b.touching[u + l] = touch_bits >> l & 1 != 0;
+            b.check[u + l] = check_bits >> l & 1 != 0;
+        }
+        // the new springs, the flagged pairs' old ones kept for the exact kernel
+        let n0 = _mm256_permute4x64_pd(_mm256_blendv_pd(keep(a0), s0, check), SWAP_MIDDLE);
+        let n1 = _mm256_permute4x64_pd(_mm256_blendv_pd(keep(a1), s1, check), SWAP_MIDDLE);
+        _mm256_storeu_pd(sp, _mm256_unpacklo_pd(n0, n1));
+        _mm256_storeu_pd(sp.add(4), _mm256_unpackhi_pd(n0, n1));
     }
 }
 
