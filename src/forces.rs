@@ -363,6 +363,7 @@ impl CandidatePairs {
 
 /// Pairs per stack block of the pair pass: small enough that the block's arrays stay in L1.
 pub const BLOCK: usize = 64;
+const _: () = assert!(BLOCK <= 64, "a block's flags are the bits of a u64");
 
 /// Stack arrays of one block: inputs and results.
 struct Block {
@@ -382,14 +383,19 @@ struct Block {
     fy: [f64; BLOCK],
     ti: [f64; BLOCK],
     tj: [f64; BLOCK],
+    /// The generic kernel's flags, one per pair.
     touching: [bool; BLOCK],
     check: [bool; BLOCK],
+    /// The block's flags as bit masks (pair u at bit u): touching, and flagged for the exact
+    /// kernel (after it: sliding).
+    touching_bits: u64,
+    check_bits: u64,
 }
 
 impl Block {
     fn new() -> Self {
         let z = [0.0; BLOCK];
-        Block { dx: z, dy: z, dvx: z, dvy: z, wi: z, wj: z, ri: z, rj: z, s0: z, s1: z, n0: z, n1: z, fx: z, fy: z, ti: z, tj: z, touching: [false; BLOCK], check: [false; BLOCK] }
+        Block { dx: z, dy: z, dvx: z, dvy: z, wi: z, wj: z, ri: z, rj: z, s0: z, s1: z, n0: z, n1: z, fx: z, fy: z, ti: z, tj: z, touching: [false; BLOCK], check: [false; BLOCK], touching_bits: 0, check_bits: 0 }
     }
 }
 
@@ -537,21 +543,26 @@ pub fn pair_piece(c: &PairContext, kin: &[Kinematics], pairs: &PairSet, springs:
         frictional_block(c, kin, &mut b, &block, bs);
         // 3: the pairs that may slide through the exact kernel (rare), then every result onto
         // its particles (and the record)
-        for u in 0..len {
-            if b.check[u] {
-                // the kernel left such a pair's spring as it was; its input again, bit for bit
-                let p = pair_input(c, kin, block.i[u], block.j[u], block.image_x[u], block.image_y[u]);
-                let mut spring = bs[u];
-                let o = contact::frictional(&c.law, &p, &mut spring, c.dt, c.advance_history);
-                bs[u] = spring;
-                (b.fx[u], b.fy[u], b.ti[u], b.tj[u], b.check[u]) = (o.fx, o.fy, o.torque_i, o.torque_j, o.sliding);
+        let mut flagged = b.check_bits;
+        while flagged != 0 {
+            let u = flagged.trailing_zeros() as usize;
+            flagged &= flagged - 1;
+            // the kernel left such a pair's spring as it was; its input again, bit for bit
+            let p = pair_input(c, kin, block.i[u], block.j[u], block.image_x[u], block.image_y[u]);
+            let mut spring = bs[u];
+            let o = contact::frictional(&c.law, &p, &mut spring, c.dt, c.advance_history);
+            bs[u] = spring;
+            (b.fx[u], b.fy[u], b.ti[u], b.tj[u]) = (o.fx, o.fy, o.torque_i, o.torque_j);
+            if !o.sliding {
+                b.check_bits &= !(1 << u);
             }
         }
         acc.add_block(&b, &block);
         if recording {
+            let bit = |mask: u64, u: usize| mask >> u & 1 != 0;
             for u in 0..len {
-                // after the fix-up, check holds the sliding flag
-                record[index_of(u)] = PairOutput { fx: b.fx[u], fy: b.fy[u], torque_i: b.ti[u], torque_j: b.tj[u], touching: b.touching[u], sliding: b.check[u] };
+                // after the fix-up, the check bits are the sliding flags
+                record[index_of(u)] = PairOutput { fx: b.fx[u], fy: b.fy[u], torque_i: b.ti[u], torque_j: b.tj[u], touching: bit(b.touching_bits, u), sliding: bit(b.check_bits, u) };
             }
         }
         start = end;
@@ -585,6 +596,7 @@ fn pair_input(c: &PairContext, kin: &[Kinematics], a: u32, b: u32, imx: f64, imy
 fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, pairs: &PairSet, springs: &mut [[f64; 2]]) {
     let k = pairs.len().min(BLOCK);
     let (i, j, imx, imy, springs) = (&pairs.i[..k], &pairs.j[..k], &pairs.image_x[..k], &pairs.image_y[..k], &mut springs[..k]);
+    (b.touching_bits, b.check_bits) = (0, 0);
     #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
     let from = 0;
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
@@ -629,6 +641,8 @@ fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, pairs: &
         if !b.check[u] {
             springs[u] = [b.n0[u], b.n1[u]];
         }
+        b.touching_bits |= (b.touching[u] as u64) << u;
+        b.check_bits |= (b.check[u] as u64) << u;
     }
 }
 
@@ -798,10 +812,8 @@ mod lanes {
         _mm256_storeu_pd(b.ti[u..u + WIDTH].as_mut_ptr(), keep(mul(neg(rad_i), tor3)));
         _mm256_storeu_pd(b.tj[u..u + WIDTH].as_mut_ptr(), keep(mul(neg(rad_j), tor3)));
         let (touch_bits, check_bits) = (_mm256_movemask_pd(touching), _mm256_movemask_pd(check));
-        for l in 0..WIDTH {
-            b.touching[u + l] = touch_bits >> l & 1 != 0;
-            b.check[u + l] = check_bits >> l & 1 != 0;
-        }
+        b.touching_bits |= (touch_bits as u64) << u;
+        b.check_bits |= (check_bits as u64) << u;
         // the new springs, the flagged pairs' old ones kept for the exact kernel
         let n0 = _mm256_permute4x64_pd(_mm256_blendv_pd(keep(a0), s0, check), SWAP_MIDDLE);
         let n1 = _mm256_permute4x64_pd(_mm256_blendv_pd(keep(a1), s1, check), SWAP_MIDDLE);
