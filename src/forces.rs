@@ -744,6 +744,26 @@ mod lanes {
         (_mm256_unpacklo_pd(a02, a13), _mm256_unpackhi_pd(a02, a13))
     }
 
+    /// The records' x, y, vx, vy and omega from the arrays, four particles at a time (a 4 x 4
+    /// transpose, one 256-bit store per record); returns how many it stored (a multiple of 4).
+    #[inline(always)]
+    pub unsafe fn store_motion(records: &[Kinematics], x: &[f64], y: &[f64], vx: &[f64], vy: &[f64], omega: &[f64]) -> usize {
+        let k = records.len().min(x.len()).min(y.len()).min(vx.len()).min(vy.len()).min(omega.len());
+        let grouped = k / WIDTH * WIDTH;
+        for q in (0..grouped).step_by(WIDTH) {
+            // SAFETY (caller): no other thread reads or writes these records now (they are
+            // written only in the pass over their owner's particles, between barriers)
+            let load = |a: &[f64]| _mm256_loadu_pd(a[q..q + WIDTH].as_ptr());
+            let rows = transpose([load(x), load(y), load(vx), load(vy)]);
+            for (l, row) in rows.into_iter().enumerate() {
+                let r = &records[q + l];
+                _mm256_store_pd((r as *const Kinematics).cast::<f64>().cast_mut(), row);
+                r.omega.set(omega[q + l]);
+            }
+        }
+        grouped
+    }
+
     /// Steps 1 and 2 of [`super::frictional_block`] for the pairs [u, u + 4) of the block.
     #[inline(always)]
     pub unsafe fn sticking_group<const ADVANCE: bool>(c: &PairContext, kin: &[Kinematics], b: &mut Block, u: usize, pairs: &PairSet, springs: &mut [[f64; 2]]) {
@@ -944,6 +964,23 @@ impl<'a> ParticlePiece<'a> {
         let (x, y, vx, vy, om, rad) = (&self.x[..k], &self.y[..k], &self.vx[..k], &self.vy[..k], &self.omega[..k], &self.radius[..k]);
         for (q, r) in kin[self.base..self.base + k].iter().enumerate() {
             r.store(x[q], y[q], vx[q], vy[q], om[q], rad[q]);
+        }
+    }
+
+    /// [`ParticlePiece::store_kinematics`] without the radii, for a step of a region whose
+    /// records were fully stored at its start (radii do not change within a region).
+    pub fn store_motion(&self, kin: &[Kinematics]) {
+        let k = self.len();
+        let (x, y, vx, vy, om) = (&self.x[..k], &self.y[..k], &self.vx[..k], &self.vy[..k], &self.omega[..k]);
+        let records = &kin[self.base..self.base + k];
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+        let from = 0;
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+        // SAFETY: AVX2 is enabled for the whole build; the slices above bound every index
+        let from = unsafe { lanes::store_motion(records, x, y, vx, vy, om) };
+        for q in from..k {
+            let r = &records[q];
+            (r.x.set(x[q]), r.y.set(y[q]), r.vx.set(vx[q]), r.vy.set(vy[q]), r.omega.set(om[q]));
         }
     }
 

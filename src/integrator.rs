@@ -89,7 +89,8 @@ pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: 
     let all_free = p.role[..k].iter().all(|&r| r == Role::Bulk);
     if let Some(&Opening { list: Some(list), candidates: Some(candidates) }) = next.filter(|_| all_free) {
         let (finite, moved) = close_and_open_free(p, dt, list, candidates);
-        p.store_kinematics(kin);
+        // the region's first opening stored the radii
+        p.store_motion(kin);
         return (finite, Some(moved));
     }
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
