@@ -159,17 +159,58 @@ impl Tally {
 
 /// Two engine runs of `steps` steps each (`a` on the pool's threads, `b` on one, say), taking
 /// turns of [`TURN_STEPS`]: each turn of one sits next to a turn of the other, so a drift of
-/// the machine's speed over the minutes falls on both alike and their ratio is fair.
-pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64) -> Result<(EngineRun, EngineRun)> {
+/// the machine's speed over the minutes falls on both alike and their ratio is fair. After
+/// each pair of turns, [`machine_speedup`] on `threads` threads; returns its mean too.
+pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, threads: usize) -> Result<(EngineRun, EngineRun, f64)> {
     let (mut ta, mut tb) = (Tally::new(a, steps), Tally::new(b, steps));
-    let mut done = 0;
+    let (mut done, mut probes) = (0, Vec::new());
     while done < steps {
         let turn = TURN_STEPS.min(steps - done);
         ta.run(a, turn)?;
         tb.run(b, turn)?;
+        probes.push(machine_speedup(threads));
         done += turn;
     }
-    Ok((ta.finish(a), tb.finish(b)))
+    Ok((ta.finish(a), tb.finish(b), probes.iter().sum::<f64>() / probes.len().max(1) as f64))
+}
+
+/// Rounds of the probe's arithmetic: a few ms on one core of the development machine.
+const PROBE_ROUNDS: usize = 200_000;
+
+/// Wall seconds for the probe's fixed register arithmetic on each of `threads` new threads at
+/// once (no memory traffic beyond L1, no sharing).
+fn probe_seconds(threads: usize) -> f64 {
+    let work = || {
+        let mut a = [1.0f64; 32];
+        for _ in 0..PROBE_ROUNDS {
+            for v in a.iter_mut() {
+                *v = *v * 0.999_999_9 + 1e-9;
+            }
+            a = std::hint::black_box(a);
+        }
+    };
+    let t = Instant::now();
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(work);
+        }
+    });
+    t.elapsed().as_secs_f64()
+}
+
+/// What `threads` threads of independent arithmetic give over one on this machine now:
+/// threads x t(1) / t(threads), `threads` on free cores. It tells a thread speed-up the engine
+/// could not reach (cores shared with other guests of a virtual machine, or throttled) from
+/// one it lost itself.
+/// Each time is the least of three, taken alternately, so that a scheduler tick in one probe
+/// does not count.
+pub fn machine_speedup(threads: usize) -> f64 {
+    let (mut one, mut many) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..3 {
+        one = one.min(probe_seconds(1));
+        many = many.min(probe_seconds(threads));
+    }
+    threads as f64 * one / many
 }
 
 /// utime + stime of this process from /proc/self/stat, seconds (NaN if unavailable).
@@ -280,6 +321,9 @@ pub struct Race {
     pub engine_1thread_atom_steps_per_s: Option<f64>,
     pub engine_1thread_state_hash: Option<String>,
     pub thread_speedup: Option<f64>,
+    /// [`machine_speedup`] after each pair of turns, averaged: what the machine itself gave
+    /// `threads` threads over one meanwhile.
+    pub machine_thread_speedup: Option<f64>,
     pub prepare_s: f64,
 }
 
@@ -304,11 +348,12 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
     let (e, single) = if threads > 1 {
         let mut one = sim.clone();
         one.execution = Execution::Serial;
-        let (e, single) = run_engines_in_turns(&mut sim, &mut one, req.steps)?;
-        (e, Some(single))
+        let (e, single, machine) = run_engines_in_turns(&mut sim, &mut one, req.steps, threads)?;
+        (e, Some((single, machine)))
     } else {
         (run_engine(&mut sim, req.steps)?, None)
     };
+    let (single, machine) = single.unzip();
     let best = lammps.iter().map(|l| l.atom_steps_per_s).fold(f64::NAN, f64::max);
     let get = |r: usize, f: fn(&LammpsRun) -> f64| lammps.iter().find(|l| l.ranks == r).map(f);
     Ok(Race {
@@ -331,6 +376,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         engine_1thread_atom_steps_per_s: single.as_ref().map(|s| s.atom_steps_per_s),
         thread_speedup: single.as_ref().map(|s| e.atom_steps_per_s / s.atom_steps_per_s),
         engine_1thread_state_hash: single.map(|s| s.state_hash),
+        machine_thread_speedup: machine,
         prepare_s,
     })
 }

@@ -96,6 +96,9 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
             bench::TURN_STEPS
         );
         println!("{} threads over 1 thread: {x:.2}", r.threads);
+        if let Some(m) = r.machine_thread_speedup {
+            println!("the machine's own {} threads over 1 on independent arithmetic, probed after each pair of turns: {m:.2}", r.threads);
+        }
     }
     for (label, s, sig) in [
         ("LAMMPS 1 rank", r.lammps_1rank_atom_steps_per_s, r.lammps_1rank_sigma_mean),
