@@ -19,7 +19,10 @@
 //! cache line instead of six arrays), works in stack blocks of [`BLOCK`] pairs (geometry,
 //! then a straight-line kernel over the block that vectorises, then the scatter), and leaves
 //! the rare Coulomb rescale (three divisions and a square root) to an exact scalar pass over
-//! the few pairs that may slide. Per-pair results ([`PairOutput`]) are recorded only when
+//! the few pairs that may slide. On AVX2 builds (`target-cpu=native` here) the `lanes` module
+//! does the geometry and the kernel four pairs at a time in 256-bit registers, reading the
+//! records directly (a 4 x 4 transpose instead of the block's input arrays); it performs the
+//! same IEEE operations in the same order, so its bits are those of the generic kernel. Per-pair results ([`PairOutput`]) are recorded only when
 //! asked (the last step of a run, before measurements).
 
 use crate::boundary::LeesEdwards;
@@ -1121,4 +1124,83 @@ pub fn brute_force(
         }
     }
     (fx, fy, tq)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both kernels, the AVX2 register groups and the generic block kernel, on one block of
+    /// random pairs (overlapping and apart, across images, springs from zero to far beyond the
+    /// Coulomb cone, one pair at zero distance): the same bits, NaNs alike.
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[test]
+    fn register_groups_give_the_generic_kernels_bits() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = 40;
+        let kin: Vec<Kinematics> = (0..n)
+            .map(|_| {
+                let r = Kinematics::default();
+                let radius = if rng.gen_bool(0.5) { 0.5 } else { 0.7 };
+                r.store(rng.gen_range(0.0..2.5), rng.gen_range(0.0..2.5), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-2.0..2.0), radius);
+                r
+            })
+            .collect();
+        // a coincident pair: r = 0
+        kin[1].store(kin[0].x.get(), kin[0].y.get(), 0.3, -0.2, 0.1, 0.5);
+        let mut i: Vec<u32> = (0..BLOCK).map(|_| rng.gen_range(0..n as u32)).collect();
+        let mut j: Vec<u32> = i.iter().map(|&a| (a + rng.gen_range(1..n as u32)) % n as u32).collect();
+        (i[5], j[5]) = (0, 1);
+        let image = |rng: &mut rand_chacha::ChaCha8Rng| if rng.gen_bool(0.8) { 0.0 } else { rng.gen_range(-1..=1) as f64 };
+        let imx: Vec<f64> = (0..BLOCK).map(|_| image(&mut rng)).collect();
+        let imy: Vec<f64> = (0..BLOCK).map(|_| image(&mut rng)).collect();
+        let springs: Vec<[f64; 2]> = (0..BLOCK).map(|u| if u % 5 == 0 { [0.0, 0.0] } else { [rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5)] }).collect();
+        let pairs = PairSet { i: &i, j: &j, image_x: &imx, image_y: &imy, code: &[], index: None };
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        for advance in [true, false] {
+            let c = PairContext { i: &[], j: &[], image_x: &[], image_y: &[], lx: 2.5, ly: 2.5, offset: 0.4, vjump: 0.05, law: ContactLaw::default(), dt: 0.05, advance_history: advance };
+            // the register groups
+            let (mut lanes_block, mut lanes_springs) = (Block::new(), springs.clone());
+            (lanes_block.touching_bits, lanes_block.check_bits) = (0, 0);
+            for u in (0..BLOCK).step_by(lanes::WIDTH) {
+                // SAFETY: AVX2 is enabled (cfg); no other thread touches the records
+                unsafe {
+                    if advance {
+                        lanes::sticking_group::<true>(&c, &kin, &mut lanes_block, u, &pairs, &mut lanes_springs)
+                    } else {
+                        lanes::sticking_group::<false>(&c, &kin, &mut lanes_block, u, &pairs, &mut lanes_springs)
+                    }
+                }
+            }
+            // the generic kernel on the whole block
+            let mut generic = Block::new();
+            for u in 0..BLOCK {
+                let p = pair_input(&c, &kin, i[u], j[u], imx[u], imy[u]);
+                (generic.dx[u], generic.dy[u], generic.dvx[u], generic.dvy[u]) = (p.dx, p.dy, p.dvx, p.dvy);
+                (generic.wi[u], generic.wj[u], generic.ri[u], generic.rj[u]) = (p.omega_i, p.omega_j, p.radius_i, p.radius_j);
+                (generic.s0[u], generic.s1[u]) = (springs[u][0], springs[u][1]);
+            }
+            if advance {
+                sticking_kernel::<true>(&c.law, c.dt, &mut generic, 0, BLOCK);
+            } else {
+                sticking_kernel::<false>(&c.law, c.dt, &mut generic, 0, BLOCK);
+            }
+            for u in 0..BLOCK {
+                let bit = |mask: u64| mask >> u & 1 != 0;
+                assert_eq!(bit(lanes_block.touching_bits), generic.touching[u], "touching, pair {u}");
+                assert_eq!(bit(lanes_block.check_bits), generic.check[u], "flag, pair {u}");
+                for (name, a, b) in [("fx", lanes_block.fx[u], generic.fx[u]), ("fy", lanes_block.fy[u], generic.fy[u]), ("ti", lanes_block.ti[u], generic.ti[u]), ("tj", lanes_block.tj[u], generic.tj[u])] {
+                    assert!(same(a, b), "{name} of pair {u}: {a:e} against {b:e}");
+                }
+                let expected = if generic.check[u] { springs[u] } else { [generic.n0[u], generic.n1[u]] };
+                assert!(same(lanes_springs[u][0], expected[0]) && same(lanes_springs[u][1], expected[1]), "spring of pair {u}");
+            }
+            // the sample has every case
+            let count = |f: &dyn Fn(usize) -> bool| (0..BLOCK).filter(|&u| f(u)).count();
+            assert!(count(&|u| generic.touching[u] && !generic.check[u]) > 0, "no sticking pair");
+            assert!(count(&|u| !generic.touching[u]) > 0, "no pair apart");
+            assert!(count(&|u| generic.check[u]) > 0, "no pair flagged for the exact kernel");
+        }
+    }
 }
