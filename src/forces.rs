@@ -1126,14 +1126,13 @@ pub fn brute_force(
     (fx, fy, tq)
 }
 
-#[cfg(test)]
+#[cfg(all(test, target_arch = "x86_64", target_feature = "avx2"))]
 mod tests {
     use super::*;
 
     /// Both kernels, the AVX2 register groups and the generic block kernel, on one block of
     /// random pairs (overlapping and apart, across images, springs from zero to far beyond the
     /// Coulomb cone, one pair at zero distance): the same bits, NaNs alike.
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     #[test]
     fn register_groups_give_the_generic_kernels_bits() {
         use rand::{Rng, SeedableRng};
