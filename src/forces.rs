@@ -273,15 +273,53 @@ impl<'a> PairContext<'a> {
     }
 }
 
+/// A pair's image number along x or y as the pair pass reads it: f64 in the list, i8 in the
+/// dense candidates (a small integer either way; i8 makes a candidate 14 bytes smaller).
+pub trait ImageCode: Copy + Send + Sync {
+    fn value(self) -> f64;
+    /// Four consecutive codes as a vector of f64.
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    fn load4(codes: &[Self]) -> std::arch::x86_64::__m256d;
+}
+
+impl ImageCode for f64 {
+    #[inline(always)]
+    fn value(self) -> f64 {
+        self
+    }
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[inline(always)]
+    fn load4(codes: &[f64]) -> std::arch::x86_64::__m256d {
+        let codes = &codes[..4];
+        // SAFETY: four f64 in bounds (checked above); AVX2 is enabled (cfg)
+        unsafe { std::arch::x86_64::_mm256_loadu_pd(codes.as_ptr()) }
+    }
+}
+
+impl ImageCode for i8 {
+    #[inline(always)]
+    fn value(self) -> f64 {
+        self as f64
+    }
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[inline(always)]
+    fn load4(codes: &[i8]) -> std::arch::x86_64::__m256d {
+        use std::arch::x86_64::*;
+        let four = i32::from_le_bytes([codes[0], codes[1], codes[2], codes[3]].map(|c| c as u8));
+        // SAFETY: register operations only; AVX2 is enabled (cfg)
+        unsafe { _mm256_cvtepi32_pd(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(four))) }
+    }
+}
+
 /// The pairs of one pair pass, as parallel arrays: the particles, the image codes, the halo
 /// target codes ([`Targets`]; empty where all targets are i - base and j - base) and each pair's
 /// index in the record (`None`: its position).
 #[derive(Clone, Copy)]
-pub struct PairSet<'a> {
+pub struct PairSet<'a, T: ImageCode = f64> {
     pub i: &'a [u32],
     pub j: &'a [u32],
-    pub image_x: &'a [f64],
-    pub image_y: &'a [f64],
+    pub image_x: &'a [T],
+    pub image_y: &'a [T],
     pub code: &'a [[u32; 2]],
     pub index: Option<&'a [u32]>,
 }
@@ -291,7 +329,9 @@ impl<'a> PairSet<'a> {
     pub fn all(list: &'a PairList) -> Self {
         PairSet { i: &list.i, j: &list.j, image_x: &list.image_x, image_y: &list.image_y, code: &[], index: None }
     }
+}
 
+impl<'a, T: ImageCode> PairSet<'a, T> {
     pub fn len(&self) -> usize {
         self.i.len()
     }
@@ -301,7 +341,7 @@ impl<'a> PairSet<'a> {
     }
 
     /// The pairs [start, end) of the set (their record index stays the set's).
-    fn block(&self, start: usize, end: usize) -> PairSet<'a> {
+    fn block(&self, start: usize, end: usize) -> PairSet<'a, T> {
         let code = if self.code.is_empty() { self.code } else { &self.code[start..end] };
         PairSet { i: &self.i[start..end], j: &self.j[start..end], image_x: &self.image_x[start..end], image_y: &self.image_y[start..end], code, index: self.index.map(|x| &x[start..end]) }
     }
@@ -316,8 +356,8 @@ pub struct CandidatePairs {
     pub index: Vec<u32>,
     pub i: Vec<u32>,
     pub j: Vec<u32>,
-    pub image_x: Vec<f64>,
-    pub image_y: Vec<f64>,
+    pub image_x: Vec<i8>,
+    pub image_y: Vec<i8>,
     pub code: Vec<[u32; 2]>,
     pub spring: Vec<[f64; 2]>,
 }
@@ -342,7 +382,7 @@ impl CandidatePairs {
     }
 
     /// The candidates as a pair set, and their springs.
-    pub fn pairs_and_springs(&mut self) -> (PairSet<'_>, &mut [[f64; 2]]) {
+    pub fn pairs_and_springs(&mut self) -> (PairSet<'_, i8>, &mut [[f64; 2]]) {
         (PairSet { i: &self.i, j: &self.j, image_x: &self.image_x, image_y: &self.image_y, code: &self.code, index: Some(&self.index) }, &mut self.spring)
     }
 
@@ -360,7 +400,7 @@ impl CandidatePairs {
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.index.capacity() * 12 + self.image_x.capacity() * 16 + self.code.capacity() * 8 + self.spring.capacity() * 16
+        self.index.capacity() * 12 + self.image_x.capacity() * 2 + self.code.capacity() * 8 + self.spring.capacity() * 16
     }
 }
 
@@ -441,7 +481,7 @@ impl Accumulator<'_> {
     /// [`Accumulator::add_pair`] for the pairs of a block (`pairs`, the block's part of the
     /// set), in pair order; without halo codes a straight scatter.
     #[inline(always)]
-    fn add_block(&mut self, b: &Block, pairs: &PairSet) {
+    fn add_block<T: ImageCode>(&mut self, b: &Block, pairs: &PairSet<T>) {
         let len = pairs.len().min(BLOCK);
         let (i, j, code) = (&pairs.i[..len], &pairs.j[..len], pairs.code);
         if !code.is_empty() {
@@ -498,8 +538,8 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
             out.index.push(q as u32);
             out.i.push(li[q]);
             out.j.push(lj[q]);
-            out.image_x.push(imx[q]);
-            out.image_y.push(imy[q]);
+            out.image_x.push(image_code(imx[q]));
+            out.image_y.push(image_code(imy[q]));
             out.spring.push(springs[q]);
             if let Some(&t) = code.get(q) {
                 out.code.push(t);
@@ -513,12 +553,20 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
     }
 }
 
+/// A listed image number as a candidate's code (exact: image numbers are small integers).
+#[inline(always)]
+fn image_code(n: f64) -> i8 {
+    let code = n as i8;
+    assert!(code as f64 == n, "image number {n} does not fit a candidate's i8 code");
+    code
+}
+
 /// The pair pass over the pairs of `pairs` (all with i in the accumulator's piece): the contact
 /// kernel on each, the springs (`springs`, one per pair of the set) updated, the results added
 /// onto the particles ([`Accumulator`], whose force arrays the caller has zeroed), and, if
 /// `record` is not empty, each pair's result stored there at its index (the caller zeroes the
 /// rest).
-pub fn pair_piece(c: &PairContext, kin: &[Kinematics], pairs: &PairSet, springs: &mut [[f64; 2]], acc: &mut Accumulator, record: &mut [PairOutput]) {
+pub fn pair_piece<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &PairSet<T>, springs: &mut [[f64; 2]], acc: &mut Accumulator, record: &mut [PairOutput]) {
     let count = pairs.len();
     let springs = &mut springs[..count];
     let recording = !record.is_empty();
@@ -531,7 +579,7 @@ pub fn pair_piece(c: &PairContext, kin: &[Kinematics], pairs: &PairSet, springs:
         let len = block.len();
         if c.law.is_frictionless() {
             for u in 0..len {
-                let input = pair_input(c, kin, block.i[u], block.j[u], block.image_x[u], block.image_y[u]);
+                let input = pair_input(c, kin, block.i[u], block.j[u], block.image_x[u].value(), block.image_y[u].value());
                 let o = contact::frictionless(&c.law, &input);
                 // every pair, touching or not: a halo slot must be written each step
                 acc.add_pair(block.code.get(u).copied(), block.i[u], block.j[u], &o);
@@ -551,7 +599,7 @@ pub fn pair_piece(c: &PairContext, kin: &[Kinematics], pairs: &PairSet, springs:
             let u = flagged.trailing_zeros() as usize;
             flagged &= flagged - 1;
             // the kernel left such a pair's spring as it was; its input again, bit for bit
-            let p = pair_input(c, kin, block.i[u], block.j[u], block.image_x[u], block.image_y[u]);
+            let p = pair_input(c, kin, block.i[u], block.j[u], block.image_x[u].value(), block.image_y[u].value());
             let mut spring = bs[u];
             let o = contact::frictional(&c.law, &p, &mut spring, c.dt, c.advance_history);
             bs[u] = spring;
@@ -596,7 +644,7 @@ fn pair_input(c: &PairContext, kin: &[Kinematics], a: u32, b: u32, imx: f64, imy
 /// forces, torques and flags; the springs of the pairs that stick (or do not touch) are
 /// updated, those of the flagged pairs left for the exact kernel.
 #[inline(always)]
-fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, pairs: &PairSet, springs: &mut [[f64; 2]]) {
+fn frictional_block<T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut Block, pairs: &PairSet<T>, springs: &mut [[f64; 2]]) {
     let k = pairs.len().min(BLOCK);
     let (i, j, imx, imy, springs) = (&pairs.i[..k], &pairs.j[..k], &pairs.image_x[..k], &pairs.image_y[..k], &mut springs[..k]);
     (b.touching_bits, b.check_bits) = (0, 0);
@@ -611,9 +659,9 @@ fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, pairs: &
             // are checked
             unsafe {
                 if c.advance_history {
-                    lanes::sticking_group::<true>(c, kin, b, u, pairs, springs)
+                    lanes::sticking_group::<true, T>(c, kin, b, u, pairs, springs)
                 } else {
-                    lanes::sticking_group::<false>(c, kin, b, u, pairs, springs)
+                    lanes::sticking_group::<false, T>(c, kin, b, u, pairs, springs)
                 }
             }
         }
@@ -622,7 +670,7 @@ fn frictional_block(c: &PairContext, kin: &[Kinematics], b: &mut Block, pairs: &
     // 1: geometry of every pair into the block; no store address depends on a loaded value, so
     // the (cache-missing) loads of many pairs are in flight together
     for u in from..k {
-        let p = pair_input(c, kin, i[u], j[u], imx[u], imy[u]);
+        let p = pair_input(c, kin, i[u], j[u], imx[u].value(), imy[u].value());
         b.dx[u] = p.dx;
         b.dy[u] = p.dy;
         b.dvx[u] = p.dvx;
@@ -714,7 +762,7 @@ fn sticking_kernel<const ADVANCE: bool>(law: &ContactLaw, dt: f64, b: &mut Block
 /// lane (no fused multiply-add), so the same bits, without the block's input arrays.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod lanes {
-    use super::{Block, ContactLaw, Kinematics, PairContext, PairSet, STICK_MARGIN};
+    use super::{Block, ContactLaw, ImageCode, Kinematics, PairContext, PairSet, STICK_MARGIN};
     use std::arch::x86_64::*;
 
     pub const WIDTH: usize = 4;
@@ -769,7 +817,7 @@ mod lanes {
 
     /// Steps 1 and 2 of [`super::frictional_block`] for the pairs [u, u + 4) of the block.
     #[inline(always)]
-    pub unsafe fn sticking_group<const ADVANCE: bool>(c: &PairContext, kin: &[Kinematics], b: &mut Block, u: usize, pairs: &PairSet, springs: &mut [[f64; 2]]) {
+    pub unsafe fn sticking_group<const ADVANCE: bool, T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut Block, u: usize, pairs: &PairSet<T>, springs: &mut [[f64; 2]]) {
         let (i, j) = (&pairs.i[u..u + WIDTH], &pairs.j[u..u + WIDTH]);
         let (imx, imy) = (&pairs.image_x[u..u + WIDTH], &pairs.image_y[u..u + WIDTH]);
         let springs = &mut springs[u..u + WIDTH];
@@ -779,7 +827,7 @@ mod lanes {
         let ri_rec = [record(kin, i[0]), record(kin, i[1]), record(kin, i[2]), record(kin, i[3])];
         let rj_rec = [record(kin, j[0]), record(kin, j[1]), record(kin, j[2]), record(kin, j[3])];
         let [ddx, ddy, ddvx, ddvy] = transpose(std::array::from_fn(|l| sub(ri_rec[l].0, rj_rec[l].0)));
-        let (nx, ny) = (_mm256_loadu_pd(imx.as_ptr()), _mm256_loadu_pd(imy.as_ptr()));
+        let (nx, ny) = (T::load4(imx), T::load4(imy));
         let dx = sub(ddx, add(mul(nx, splat(c.lx)), mul(ny, splat(c.offset))));
         let dy = sub(ddy, mul(ny, splat(c.ly)));
         let dvx = sub(ddvx, mul(ny, splat(c.vjump)));
@@ -1159,17 +1207,30 @@ mod tests {
         let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
         for advance in [true, false] {
             let c = PairContext { i: &[], j: &[], image_x: &[], image_y: &[], lx: 2.5, ly: 2.5, offset: 0.4, vjump: 0.05, law: ContactLaw::default(), dt: 0.05, advance_history: advance };
-            // the register groups
-            let (mut lanes_block, mut lanes_springs) = (Block::new(), springs.clone());
-            (lanes_block.touching_bits, lanes_block.check_bits) = (0, 0);
-            for u in (0..BLOCK).step_by(lanes::WIDTH) {
-                // SAFETY: AVX2 is enabled (cfg); no other thread touches the records
-                unsafe {
-                    if advance {
-                        lanes::sticking_group::<true>(&c, &kin, &mut lanes_block, u, &pairs, &mut lanes_springs)
-                    } else {
-                        lanes::sticking_group::<false>(&c, &kin, &mut lanes_block, u, &pairs, &mut lanes_springs)
+            // the register groups, with the list's f64 image numbers and the candidates' i8 codes
+            fn groups<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &PairSet<T>, springs: &[[f64; 2]]) -> (Block, Vec<[f64; 2]>) {
+                let (mut block, mut springs) = (Block::new(), springs.to_vec());
+                (block.touching_bits, block.check_bits) = (0, 0);
+                for u in (0..BLOCK).step_by(lanes::WIDTH) {
+                    // SAFETY: AVX2 is enabled (cfg); no other thread touches the records
+                    unsafe {
+                        if c.advance_history {
+                            lanes::sticking_group::<true, T>(c, kin, &mut block, u, pairs, &mut springs)
+                        } else {
+                            lanes::sticking_group::<false, T>(c, kin, &mut block, u, pairs, &mut springs)
+                        }
                     }
+                }
+                (block, springs)
+            }
+            let (lanes_block, lanes_springs) = groups(&c, &kin, &pairs, &springs);
+            let (code_x, code_y): (Vec<i8>, Vec<i8>) = (imx.iter().map(|&n| image_code(n)).collect(), imy.iter().map(|&n| image_code(n)).collect());
+            let coded = PairSet { i: &i, j: &j, image_x: &code_x, image_y: &code_y, code: &[], index: None };
+            let (coded_block, coded_springs) = groups(&c, &kin, &coded, &springs);
+            assert_eq!((coded_block.touching_bits, coded_block.check_bits), (lanes_block.touching_bits, lanes_block.check_bits));
+            for u in 0..BLOCK {
+                for (a, b) in [(coded_block.fx[u], lanes_block.fx[u]), (coded_block.fy[u], lanes_block.fy[u]), (coded_block.ti[u], lanes_block.ti[u]), (coded_block.tj[u], lanes_block.tj[u]), (coded_springs[u][0], lanes_springs[u][0]), (coded_springs[u][1], lanes_springs[u][1])] {
+                    assert!(same(a, b), "i8 against f64 image codes, pair {u}");
                 }
             }
             // the generic kernel on the whole block
