@@ -201,9 +201,8 @@ fn probe_seconds(threads: usize) -> f64 {
 /// What `threads` threads of independent arithmetic give over one on this machine now:
 /// threads x t(1) / t(threads), `threads` on free cores. It tells a thread speed-up the engine
 /// could not reach (cores shared with other guests of a virtual machine, or throttled) from
-/// one it lost itself.
-/// Each time is the least of three, taken alternately, so that a scheduler tick in one probe
-/// does not count.
+/// one it lost itself. Each time is the least of three, taken alternately, so that a
+/// scheduler tick in one probe does not count.
 pub fn machine_speedup(threads: usize) -> f64 {
     let (mut one, mut many) = (f64::INFINITY, f64::INFINITY);
     for _ in 0..3 {

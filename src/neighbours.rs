@@ -161,24 +161,18 @@ impl PairList {
         self.builds += 1;
     }
 
-    /// The pair arrays from the search's pieces, in piece order.
+    /// The pair arrays from the search's pieces, in piece order (the first piece's arrays
+    /// extended, so one piece is moved, not copied).
     fn join(&mut self, found: Vec<Found>) {
-        let total = found.iter().map(|f| f.i.len()).sum();
-        let (i, j, image_x, image_y) = (&mut self.i, &mut self.j, &mut self.image_x, &mut self.image_y);
-        for v in [&mut *i, &mut *j] {
-            v.clear();
-            v.reserve(total);
+        let mut pieces = found.into_iter();
+        let mut all = pieces.next().unwrap_or_default();
+        for f in pieces {
+            all.i.extend_from_slice(&f.i);
+            all.j.extend_from_slice(&f.j);
+            all.image_x.extend_from_slice(&f.image_x);
+            all.image_y.extend_from_slice(&f.image_y);
         }
-        for v in [&mut *image_x, &mut *image_y] {
-            v.clear();
-            v.reserve(total);
-        }
-        for f in found {
-            i.extend_from_slice(&f.i);
-            j.extend_from_slice(&f.j);
-            image_x.extend_from_slice(&f.image_x);
-            image_y.extend_from_slice(&f.image_y);
-        }
+        (self.i, self.j, self.image_x, self.image_y) = (all.i, all.j, all.image_x, all.image_y);
     }
 
     /// Rebuild the per-particle incidence from the pair arrays (also used after a restore).
