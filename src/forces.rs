@@ -351,8 +351,13 @@ impl<'a, T: ImageCode> PairSet<'a, T> {
 /// arrays, so that the pair pass reads them in sequence: their index in the thread's pair range,
 /// particles, image codes, halo codes and, during a region, their springs (the list's springs
 /// hold them between regions: [`CandidatePairs::load_springs`], [`CandidatePairs::store_springs`]).
+/// The candidates are the first [`CandidatePairs::len`] entries; the arrays are kept as long as
+/// the last range, so that a choice writes in place.
 #[derive(Clone, Debug, Default)]
 pub struct CandidatePairs {
+    len: usize,
+    /// Whether `code` holds the candidates' halo codes (the last choice had them).
+    coded: bool,
     pub index: Vec<u32>,
     pub i: Vec<u32>,
     pub j: Vec<u32>,
@@ -363,38 +368,51 @@ pub struct CandidatePairs {
 }
 
 impl CandidatePairs {
-    fn clear(&mut self) {
-        self.index.clear();
-        self.i.clear();
-        self.j.clear();
-        self.image_x.clear();
-        self.image_y.clear();
-        self.code.clear();
-        self.spring.clear();
+    /// No candidates (the storage stays).
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Room for `k` entries in every array (`code` only `with_code`).
+    fn make_room(&mut self, k: usize, with_code: bool) {
+        if self.index.len() < k {
+            self.index.resize(k, 0);
+            self.i.resize(k, 0);
+            self.j.resize(k, 0);
+            self.image_x.resize(k, 0);
+            self.image_y.resize(k, 0);
+            self.spring.resize(k, [0.0; 2]);
+        }
+        if with_code && self.code.len() < k {
+            self.code.resize(k, [0; 2]);
+        }
     }
 
     pub fn len(&self) -> usize {
-        self.index.len()
+        self.len
     }
 
     pub fn is_empty(&self) -> bool {
-        self.index.is_empty()
+        self.len == 0
     }
 
     /// The candidates as a pair set, and their springs.
     pub fn pairs_and_springs(&mut self) -> (PairSet<'_, i8>, &mut [[f64; 2]]) {
-        (PairSet { i: &self.i, j: &self.j, image_x: &self.image_x, image_y: &self.image_y, code: &self.code, index: Some(&self.index) }, &mut self.spring)
+        let n = self.len;
+        let code = if self.coded { &self.code[..n] } else { &[] };
+        (PairSet { i: &self.i[..n], j: &self.j[..n], image_x: &self.image_x[..n], image_y: &self.image_y[..n], code, index: Some(&self.index[..n]) }, &mut self.spring[..n])
     }
 
     /// Take the candidates' springs from the range's springs.
     pub fn load_springs(&mut self, springs: &[[f64; 2]]) {
-        self.spring.clear();
-        self.spring.extend(self.index.iter().map(|&q| springs[q as usize]));
+        for (&q, s) in self.index[..self.len].iter().zip(&mut self.spring[..self.len]) {
+            *s = springs[q as usize];
+        }
     }
 
     /// Put the candidates' springs back into the range's springs.
     pub fn store_springs(&self, springs: &mut [[f64; 2]]) {
-        for (&q, s) in self.index.iter().zip(&self.spring) {
+        for (&q, s) in self.index[..self.len].iter().zip(&self.spring[..self.len]) {
             springs[q as usize] = *s;
         }
     }
@@ -530,23 +548,32 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
     let k = range.len();
     let springs = &mut springs[..k];
     let (li, lj, imx, imy) = (&c.i[range.clone()], &c.j[range.clone()], &c.image_x[range.clone()], &c.image_y[range]);
-    out.clear();
+    let with_code = !code.is_empty();
+    out.make_room(k, with_code);
+    // branch-free: each pair is written at the next free entry, which only a candidate keeps
+    // (a branch on the test would be mispredicted for about one pair in four)
+    let mut len = 0;
     for q in 0..k {
         let p = pair_input(c, kin, li[q], lj[q], imx[q], imy[q]);
         let cut = p.radius_i + p.radius_j + skin;
-        if p.dx * p.dx + p.dy * p.dy < cut * cut {
-            out.index.push(q as u32);
-            out.i.push(li[q]);
-            out.j.push(lj[q]);
-            out.image_x.push(image_code(imx[q]));
-            out.image_y.push(image_code(imy[q]));
-            out.spring.push(springs[q]);
-            if let Some(&t) = code.get(q) {
-                out.code.push(t);
-            }
-        } else {
-            springs[q] = [0.0, 0.0];
-            if let Some(&t) = code.get(q) {
+        let near = p.dx * p.dx + p.dy * p.dy < cut * cut;
+        (out.index[len], out.i[len], out.j[len]) = (q as u32, li[q], lj[q]);
+        (out.image_x[len], out.image_y[len]) = (image_code(imx[q]), image_code(imy[q]));
+        out.spring[len] = springs[q];
+        if with_code {
+            out.code[len] = code[q];
+        }
+        springs[q] = if near { springs[q] } else { [0.0, 0.0] };
+        len += near as usize;
+    }
+    (out.len, out.coded) = (len, with_code);
+    if with_code {
+        // the halo slots of the pairs left out: the gaps in the candidates' indices
+        let mut next = out.index[..len].iter().peekable();
+        for (q, &t) in code[..k].iter().enumerate() {
+            if next.peek().is_some_and(|&&c| c as usize == q) {
+                next.next();
+            } else {
                 acc.clear_slots(t);
             }
         }

@@ -174,7 +174,11 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let mut contact = std::mem::take(&mut work.contact);
     let key = (list.builds, threads, n, m);
     if contact.key != key || contact.lists.len() != threads || contact.x.len() != n || contact.y.len() != n {
-        contact = ContactCandidates { key, lists: vec![CandidatePairs::default(); threads], x: vec![0.0; n], y: vec![0.0; n], offset: None };
+        // no candidates for the new list or cut; each thread's arrays are kept for its next choice
+        let mut lists = std::mem::take(&mut contact.lists);
+        lists.resize_with(threads, CandidatePairs::default);
+        lists.iter_mut().for_each(CandidatePairs::clear);
+        contact = ContactCandidates { key, lists, x: vec![0.0; n], y: vec![0.0; n], offset: None };
     }
     let contact_offset = contact.offset;
     let mut lists = std::mem::take(&mut contact.lists).into_iter();
