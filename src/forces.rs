@@ -22,8 +22,9 @@
 //! the few pairs that may slide. On AVX2 builds (`target-cpu=native` here) the `lanes` module
 //! does the geometry and the kernel four pairs at a time in 256-bit registers, reading the
 //! records directly (a 4 x 4 transpose instead of the block's input arrays); it performs the
-//! same IEEE operations in the same order, so its bits are those of the generic kernel. Per-pair results ([`PairOutput`]) are recorded only when
-//! asked (the last step of a run, before measurements).
+//! same IEEE operations in the same order, so its bits are those of the generic kernel.
+//! Per-pair results ([`PairOutput`]) are recorded only when asked (the last step of a run,
+//! before measurements).
 
 use crate::boundary::LeesEdwards;
 use crate::contact::{self, ContactLaw, PairInput, PairOutput};
