@@ -469,6 +469,30 @@ pub struct Accumulator<'a> {
     pub fy: &'a mut [f64],
     pub torque: &'a mut [f64],
     pub slots: &'a [SharedF64],
+    /// Where the x forces of the pairs across the top wall go (the stress protocol), if any.
+    pub wall: Option<WallTap<'a>>,
+}
+
+/// Marks a pair that does not join the top wall to the rest ([`WallTap`]).
+pub const NOT_CROSSING: u32 = u32::MAX;
+
+/// The pair pass's tap for the top wall's force ([`crate::walls::CrossPairs`]): per pair of the
+/// pass's range (by record index), the slot that receives its x force on i, or
+/// [`NOT_CROSSING`]. A pair left out of the pass writes nothing: the caller zeroes its slot.
+#[derive(Clone, Copy)]
+pub struct WallTap<'a> {
+    pub slot_of: &'a [u32],
+    pub slots: &'a [SharedF64],
+}
+
+impl WallTap<'_> {
+    #[inline(always)]
+    fn write(&self, index: usize, fx: f64) {
+        let s = self.slot_of[index];
+        if s != NOT_CROSSING {
+            self.slots[s as usize].set(fx);
+        }
+    }
 }
 
 impl Accumulator<'_> {
@@ -611,6 +635,9 @@ pub fn pair_piece<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &Pai
                 let o = contact::frictionless(&c.law, &input);
                 // every pair, touching or not: a halo slot must be written each step
                 acc.add_pair(block.code.get(u).copied(), block.i[u], block.j[u], &o);
+                if let Some(tap) = acc.wall {
+                    tap.write(index_of(u), o.fx);
+                }
                 if recording {
                     record[index_of(u)] = o;
                 }
@@ -637,6 +664,9 @@ pub fn pair_piece<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &Pai
             }
         }
         acc.add_block(&b, &block);
+        if let Some(tap) = acc.wall {
+            (0..len).for_each(|u| tap.write(index_of(u), b.fx[u]));
+        }
         if recording {
             let bit = |mask: u64, u: usize| mask >> u & 1 != 0;
             for u in 0..len {
@@ -976,13 +1006,16 @@ impl<'a> ParticlePiece<'a> {
 
     /// The half-kick factors of velocity Verlet for this piece's particles, dtf / m and
     /// (dtf / inertia factor) / (r^2 m) with dtf = dt/2 (LAMMPS `nve/sphere`): the same IEEE
-    /// values the integrator would compute each step, computed once for a run of steps.
+    /// values the integrator would compute each step, computed once for a run of steps. A wall
+    /// disk's are zero: forces do not move it (a kick adds +-0 to its velocity, which is +0 or
+    /// a nonzero wall velocity, so it stays as it is), and the drift moves it at the velocity
+    /// its wall gives it.
     pub fn set_kick_factors(&mut self, dt: f64) {
         let dtf = 0.5 * dt;
         let k = self.len();
-        let (mass, inf, rad) = (&self.mass[..k], &self.inertia_factor[..k], &self.radius[..k]);
+        let (mass, inf, rad, role) = (&self.mass[..k], &self.inertia_factor[..k], &self.radius[..k], &self.role[..k]);
         for (q, f) in self.kick[..k].iter_mut().enumerate() {
-            *f = [dtf / mass[q], (dtf / inf[q]) / (rad[q] * rad[q] * mass[q])];
+            *f = if role[q] == Role::Bulk { [dtf / mass[q], (dtf / inf[q]) / (rad[q] * rad[q] * mass[q])] } else { [0.0, 0.0] };
         }
     }
 
@@ -1072,7 +1105,7 @@ impl<'a> ParticlePiece<'a> {
 
     /// The accumulator of a pair pass onto this piece.
     pub fn accumulator<'b>(&'b mut self, slots: &'b [SharedF64]) -> Accumulator<'b> {
-        Accumulator { base: self.base, fx: self.fx, fy: self.fy, torque: self.torque, slots }
+        Accumulator { base: self.base, fx: self.fx, fy: self.fy, torque: self.torque, slots, wall: None }
     }
 
     /// Finish the halo particles' sums from their slots (`halo_start` empty when there are

@@ -1,7 +1,9 @@
 //! Velocity Verlet for translation and rotation, in the order of LAMMPS `fix nve/sphere
 //! disc`: half kick of v and omega, drift of x, (forces), half kick. The forces of a step see
-//! the new positions and the half-step velocities. Only [`Role::Bulk`] particles are moved;
-//! walls are moved by their protocol.
+//! the new positions and the half-step velocities. The serial passes move only [`Role::Bulk`]
+//! particles (walls are moved by their protocol); the engine's passes over a thread's piece
+//! ([`open_piece`], [`close_piece`]) move all alike, a wall disk with zero kick factors
+//! ([`ParticlePiece::set_kick_factors`]), so that it drifts at the velocity its wall gave it.
 
 use crate::forces::{Kinematics, ParticlePiece};
 use crate::state::{Particles, Role};
@@ -63,11 +65,8 @@ pub fn open_piece(p: &mut ParticlePiece, dt: f64, opening: &Opening, kin: &[Kine
     let k = p.len();
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
     let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
-    let (role, factors) = (&p.role[..k], &p.kick[..k]);
+    let factors = &p.kick[..k];
     for q in 0..k {
-        if role[q] != Role::Bulk {
-            continue;
-        }
         let [dtfm, dtirotate] = factors[q];
         vx[q] += dtfm * fx[q];
         vy[q] += dtfm * fy[q];
@@ -86,29 +85,25 @@ pub fn open_piece(p: &mut ParticlePiece, dt: f64, opening: &Opening, kin: &[Kine
 /// left zeroed, ready for the next pair pass.
 pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: &[Kinematics]) -> (bool, Option<Displacements>) {
     let k = p.len();
-    let all_free = p.role[..k].iter().all(|&r| r == Role::Bulk);
-    if let Some(&Opening { list: Some(list), candidates: Some(candidates) }) = next.filter(|_| all_free) {
-        let (finite, moved) = close_and_open_free(p, dt, list, candidates);
+    if let Some(&Opening { list: Some(list), candidates: Some(candidates) }) = next {
+        let (finite, moved) = close_and_open(p, dt, list, candidates);
         // the region's first opening stored the radii
         p.store_motion(kin);
         return (finite, Some(moved));
     }
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
     let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
-    let (role, factors) = (&p.role[..k], &p.kick[..k]);
+    let factors = &p.kick[..k];
     let open = next.is_some();
     let mut finite = true;
     for q in 0..k {
-        let bulk = role[q] == Role::Bulk;
         let [dtfm, dtirotate] = factors[q];
-        if bulk {
-            vx[q] += dtfm * fx[q];
-            vy[q] += dtfm * fy[q];
-            om[q] += dtirotate * tq[q];
-        }
+        vx[q] += dtfm * fx[q];
+        vy[q] += dtfm * fy[q];
+        om[q] += dtirotate * tq[q];
         // v * 0 is 0 for finite v, NaN otherwise (the test of Simulation::check_finite)
         finite &= vx[q] * 0.0 + vy[q] * 0.0 + om[q] * 0.0 == 0.0;
-        if open && bulk {
+        if open {
             vx[q] += dtfm * fx[q];
             vy[q] += dtfm * fy[q];
             x[q] += dt * vx[q];
@@ -122,11 +117,11 @@ pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: 
     (finite, next.map(|o| finish_opening(p, o, kin)))
 }
 
-/// The usual case of [`close_piece`], all particles free and both references there, as one
+/// The usual case of [`close_piece`], both references there, as one
 /// loop that vectorises: the close, the opening, both displacement maxima (the arithmetic of
 /// [`crate::neighbours::max_displacement2`]) and the zeroing of the forces for the next pair
 /// pass, with one read of each array.
-fn close_and_open_free(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64], &[f64], f64), (xs, ys, strains): (&[f64], &[f64], f64)) -> (bool, Displacements) {
+fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64], &[f64], f64), (xs, ys, strains): (&[f64], &[f64], f64)) -> (bool, Displacements) {
     let k = p.len();
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
     let (fx, fy, tq) = (&mut p.fx[..k], &mut p.fy[..k], &mut p.torque[..k]);

@@ -10,6 +10,7 @@ use crate::integrator;
 use crate::team;
 use crate::neighbours::PairList;
 use crate::state::{Particles, Role};
+use crate::walls::TopWall;
 use crate::{Error, Result};
 
 /// Default Verlet skin: chosen by measurement in `fricjam bench` (see README, "Time step and skin").
@@ -140,10 +141,21 @@ impl Simulation {
     /// bit for bit. Call it with many steps at once where possible: a region starts its helper
     /// threads once (tens of microseconds) and then runs step after step with spin barriers.
     pub fn run(&mut self, steps: u64) -> Result<()> {
+        self.run_driven(steps, None)
+    }
+
+    /// [`Simulation::run`] with a top wall driven by a stress ([`crate::walls`]): its disks
+    /// (`Role::WallMoving`) move with it, and `[V, displacement]` is appended to `trace` after
+    /// each step; [`crate::walls::WallSystem::step`] bit for bit.
+    pub fn run_with_wall(&mut self, steps: u64, wall: &mut TopWall, trace: &mut Vec<[f64; 2]>) -> Result<()> {
+        self.run_driven(steps, Some((wall, trace)))
+    }
+
+    fn run_driven(&mut self, steps: u64, mut wall: Option<(&mut TopWall, &mut Vec<[f64; 2]>)>) -> Result<()> {
         let threads = self.execution.threads_for(self.particles.len(), steps);
         let (mut left, mut mid) = (steps, false);
         while left > 0 {
-            let region = team::run_region(self, left, threads, mid);
+            let region = team::run_region(self, left, threads, mid, wall.as_mut().map(|(w, t)| (&mut **w, &mut **t)));
             for _ in 0..region.steps {
                 self.step += 1;
                 self.time += self.dt;

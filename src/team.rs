@@ -21,10 +21,12 @@
 
 use crate::boundary::LeesEdwards;
 use crate::contact::PairOutput;
-use crate::forces::{self, CandidatePairs, ContactCandidates, PairContext, ParticlePiece, SharedF64};
+use crate::forces::{self, CandidatePairs, ContactCandidates, PairContext, ParticlePiece, SharedF64, WallTap};
 use crate::integrator;
 use crate::neighbours;
 use crate::simulation::Simulation;
+use crate::state::Role;
+use crate::walls::{CrossPairs, TopWall};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// The contact skin: each thread's pair pass covers only the listed pairs closer than
@@ -128,7 +130,14 @@ fn opening<'a>(forces_box: &LeesEdwards, list: Reference<'a>, candidates: Refere
 /// opening was done before the caller rebuilt the list (and advanced the box, unless
 /// `lammps_tilt_lag`): the region starts it at the pair pass. The caller updates `sim.step`,
 /// `sim.time` and `sim.boundary` from the result.
-pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: bool) -> Region {
+///
+/// With `wall`, a top wall driven by a stress moves its disks ([`crate::walls::WallSystem::step`]
+/// is the order of operations): its half kicks and drift come before the disks' opening and
+/// after the pair pass, its force is the sum of the cross pairs' slots in list order (so every
+/// thread computes the same), and thread 0 appends `[V, displacement]` to the trace after each
+/// step. The wall is updated in place; after an [`Exit::Rebuild`] its velocity is the half
+/// step's, as the resumed step expects.
+pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: bool, wall: Option<(&mut TopWall, &mut Vec<[f64; 2]>)>) -> Region {
     // a region always completes its first step (the loop below has no test before it)
     assert!(steps > 0, "a region runs at least one step");
     let threads = threads.max(1);
@@ -152,6 +161,10 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let start_box = sim.boundary.clone();
     let reference_xy = (list.x0.len() == n).then_some((&list.x0[..], &list.y0[..], list.offset0));
     let (r_list, skin) = (list.r_list, list.skin);
+
+    // the pairs that join the top wall to the rest, whose forces move it
+    let cross = wall.as_ref().map(|_| CrossPairs::of(list, &sim.particles.role));
+    let wall_start: Option<TopWall> = wall.as_ref().map(|(w, _)| **w);
 
     let mut kick = std::mem::take(&mut work.kick);
     kick.resize(n, [0.0; 2]);
@@ -198,8 +211,21 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
 
     type Pairs<'a> = (std::ops::Range<usize>, &'a mut [[f64; 2]], &'a mut [PairOutput], &'a [[u32; 2]]);
     type Contact<'a> = (CandidatePairs, &'a mut [f64], &'a mut [f64]);
-    let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs, (mut candidates, xs, ys): Contact| -> (Region, CandidatePairs, Option<f64>) {
+    type Wall = (Option<TopWall>, Vec<[f64; 2]>);
+    let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs, (mut candidates, xs, ys): Contact| -> (Region, CandidatePairs, Option<f64>, Wall) {
         let _guard = PoisonOnPanic(&barrier);
+        // the top wall (every thread advances its own copy alike) and this piece's disks of it
+        let mut top = wall_start;
+        let mut trace = Vec::new();
+        let movers: Vec<usize> = if top.is_some() { (0..piece.len()).filter(|&q| piece.role[q] == Role::WallMoving).collect() } else { Vec::new() };
+        let tap = cross.as_ref().map(|c| WallTap { slot_of: &c.slot_of[range.clone()], slots: &c.slots });
+        let my_wall_slots = cross.as_ref().map(|c| &c.slots[c.slots_of(range.clone())]);
+        // the wall's drift, dx = V dt: its disks move at V in the opening (zero kick factors),
+        // x + dt V, as WallSystem::step's x + dx
+        let drift_wall = |piece: &mut ParticlePiece, top: &mut TopWall| {
+            top.drift(dt);
+            movers.iter().for_each(|&q| piece.vx[q] = top.velocity);
+        };
         // the candidates' springs live in their dense arrays during the region
         candidates.load_springs(springs);
         piece.set_kick_factors(dt);
@@ -228,6 +254,10 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             ((b.clone(), next), None)
         } else {
             let boxes = plan(&b);
+            if let Some(top) = top.as_mut() {
+                top.half_kick(dt);
+                drift_wall(&mut piece, top);
+            }
             let moved = integrator::open_piece(&mut piece, dt, &opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o))), kin);
             (boxes, Some(moved))
         };
@@ -265,6 +295,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             if choose_candidates {
                 candidates.store_springs(springs);
                 forces::contact_candidates(&ctx, kin, range.clone(), CONTACT_SKIN, springs, code, &mut piece.accumulator(slots), &mut candidates);
+                // a cross pair left out writes no force: its slot holds zero
+                my_wall_slots.iter().flat_map(|s| s.iter()).for_each(|s| s.set(0.0));
                 xs.copy_from_slice(piece.x);
                 ys.copy_from_slice(piece.y);
                 offset_s = Some(forces_box.offset);
@@ -276,12 +308,24 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 &mut []
             };
             let (pairs, candidate_springs) = candidates.pairs_and_springs();
-            forces::pair_piece(&ctx, kin, &pairs, candidate_springs, &mut piece.accumulator(slots), record);
+            let mut acc = piece.accumulator(slots);
+            acc.wall = tap;
+            forces::pair_piece(&ctx, kin, &pairs, candidate_springs, &mut acc, record);
             barrier.wait();
             piece.gather_halo(halo_start, slots);
+            if let (Some(top), Some(cross)) = (top.as_mut(), &cross) {
+                top.wall_force = cross.wall_force();
+                top.half_kick(dt);
+                if k == 0 {
+                    trace.push([top.velocity, top.displacement]);
+                }
+            }
             done += 1;
             b = next_box.clone();
             if last {
+                if let Some(top) = &top {
+                    movers.iter().for_each(|&q| piece.vx[q] = top.velocity);
+                }
                 let (ok, _) = integrator::close_piece(&mut piece, dt, None, kin);
                 finite[k].store(ok, Ordering::Relaxed);
                 barrier.wait();
@@ -290,35 +334,43 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             }
             // close this step and open the next in one pass
             boxes = plan(&b);
+            if let Some(top) = top.as_mut() {
+                top.half_kick(dt);
+                drift_wall(&mut piece, top);
+            }
             let (ok, next_moved) = integrator::close_piece(&mut piece, dt, Some(&opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o)))), kin);
             finite[k].store(ok, Ordering::Relaxed);
             moved = next_moved;
             forces_zeroed = true;
         };
         candidates.store_springs(springs);
-        (region, candidates, offset_s)
+        (region, candidates, offset_s, (top, trace))
     };
 
     let mut particle_pieces = particle_pieces.into_iter();
     let mut pair_pieces = pair_pieces.into_iter();
     let mut contact_pieces = contact_pieces.into_iter();
     let first = (particle_pieces.next(), pair_pieces.next(), contact_pieces.next());
-    let (result, lists, offset) = std::thread::scope(|s| {
+    let (result, lists, offset, (top, trace)) = std::thread::scope(|s| {
         let worker = &worker;
         let helpers: Vec<_> = (1..threads)
             .zip(particle_pieces.zip(pair_pieces).zip(contact_pieces))
             .map(|(k, ((piece, pairs), cand))| s.spawn(move || worker(k, piece, pairs, cand)))
             .collect();
         let (Some(piece), Some(pairs), Some(cand)) = first else { unreachable!("at least one piece per thread") };
-        let (mine, my_list, offset) = worker(0, piece, pairs, cand);
+        let (mine, my_list, offset, my_wall) = worker(0, piece, pairs, cand);
         let mut lists = vec![my_list];
         for h in helpers {
-            let (theirs, list, _) = h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
-            debug_assert_eq!((theirs.steps, theirs.exit), (mine.steps, mine.exit));
+            let (theirs, list, _, their_wall) = h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+            debug_assert_eq!((theirs.steps, theirs.exit, their_wall.0), (mine.steps, mine.exit, my_wall.0));
             lists.push(list);
         }
-        (mine, lists, offset)
+        (mine, lists, offset, my_wall)
     });
+    if let (Some((w, t)), Some(top)) = (wall, top) {
+        *w = top;
+        t.extend(trace);
+    }
     contact.lists = lists;
     contact.offset = offset;
     work.contact = contact;

@@ -26,6 +26,12 @@
 //!   to V, so contacts see the wall's half-step velocity as they see the disks'), forces,
 //!   half kick. With no bulk contact this is exact: V = V0 + sigma L_x t / M.
 //!
+//! [`WallSystem::step`] is this step the straightforward way (serial passes over all pairs);
+//! [`WallSystem::run`] takes many steps in the engine's parallel regions ([`crate::team`]),
+//! bit for bit the same on any number of threads: there the wall's disks drift at V with zero
+//! kick factors, and F_bulk,x is the sum of the slots that the pair pass fills for the pairs
+//! joining the top wall to the rest ([`CrossPairs`]), in list order as in [`top_wall_force`].
+//!
 //! Measurements ([`bulk_sample`]) are slab averages over the bulk between the innermost wall
 //! centres (planes through a wall layer would cut its rigid-body constraint forces): a contact's virial r_ij F_ij
 //! is shared among the slabs its branch vector crosses, in proportion to the length inside
@@ -233,35 +239,52 @@ impl WallSystem {
         self.velocity / self.geometry.gap
     }
 
-    /// Driving force sigma L_x plus the force of the rest on the top wall.
-    fn wall_total_force(&self) -> f64 {
-        self.sigma * self.geometry.lx + self.wall_force
+    /// The top wall's equation of motion with the current velocity, displacement and force.
+    pub fn top_wall(&self) -> TopWall {
+        TopWall {
+            drive: self.sigma * self.geometry.lx,
+            inv_mass: 1.0 / self.geometry.top_mass,
+            velocity: self.velocity,
+            displacement: self.displacement,
+            wall_force: self.wall_force,
+        }
     }
 
-    /// One velocity-Verlet step of disks and top wall (see the module header).
+    /// `steps` velocity-Verlet steps of disks and top wall in the engine's parallel regions
+    /// ([`Simulation::run_with_wall`]): [`WallSystem::step`] `steps` times, bit for bit, on any
+    /// number of threads. After each step, `[V, displacement]` is appended to `trace`.
+    pub fn run(&mut self, steps: u64, trace: &mut Vec<[f64; 2]>) -> Result<()> {
+        let mut wall = self.top_wall();
+        let result = self.sim.run_with_wall(steps, &mut wall, trace);
+        (self.velocity, self.displacement, self.wall_force) = (wall.velocity, wall.displacement, wall.wall_force);
+        result
+    }
+
+    /// One velocity-Verlet step of disks and top wall (see the module header), the
+    /// straightforward way (serial passes over all pairs): what [`WallSystem::run`] must equal.
     pub fn step(&mut self) -> Result<()> {
         let dt = self.sim.dt;
-        let inv_m = 1.0 / self.geometry.top_mass;
+        let mut wall = self.top_wall();
         integrator::first_half(&mut self.sim.particles, dt);
-        self.velocity += 0.5 * dt * self.wall_total_force() * inv_m;
-        let dx = dt * self.velocity;
+        wall.half_kick(dt);
+        let dx = wall.drift(dt);
         {
             let p = &mut self.sim.particles;
             for k in 0..p.len() {
                 if p.role[k] == Role::WallMoving {
                     p.x[k] += dx;
-                    p.vx[k] = self.velocity;
+                    p.vx[k] = wall.velocity;
                 }
             }
         }
-        self.displacement += dx;
         self.sim.boundary.advance(dt);
         self.sim.refresh_list();
         self.sim.compute_forces(true);
-        self.wall_force = top_wall_force(&self.sim);
+        wall.wall_force = top_wall_force(&self.sim);
         integrator::second_half(&mut self.sim.particles, dt);
-        self.velocity += 0.5 * dt * self.wall_total_force() * inv_m;
-        set_wall_velocities(&mut self.sim.particles, self.velocity);
+        wall.half_kick(dt);
+        set_wall_velocities(&mut self.sim.particles, wall.velocity);
+        (self.velocity, self.displacement, self.wall_force) = (wall.velocity, wall.displacement, wall.wall_force);
         self.sim.step += 1;
         self.sim.time += dt;
         self.sim.check_finite()
@@ -299,6 +322,90 @@ fn set_wall_velocities(p: &mut Particles, v: f64) {
             }
             Role::Bulk => {}
         }
+    }
+}
+
+/// The top wall as a rigid body driven by sigma L_x (the module header's equation of motion):
+/// the arithmetic that [`WallSystem::step`] and the engine's regions ([`crate::team`]) share.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TopWall {
+    /// sigma L_x.
+    pub drive: f64,
+    /// 1 / M.
+    pub inv_mass: f64,
+    /// V: at a step's end, or (between a step's opening and its forces) at the half step.
+    pub velocity: f64,
+    /// Distance moved since the start.
+    pub displacement: f64,
+    /// F_bulk,x at the last force evaluation ([`top_wall_force`]).
+    pub wall_force: f64,
+}
+
+impl TopWall {
+    /// V += dt/2 (sigma L_x + F_bulk,x) / M.
+    #[inline]
+    pub fn half_kick(&mut self, dt: f64) {
+        self.velocity += 0.5 * dt * (self.drive + self.wall_force) * self.inv_mass;
+    }
+
+    /// The drift of the wall's disks, dx = V dt (added to the displacement).
+    #[inline]
+    pub fn drift(&mut self, dt: f64) -> f64 {
+        let dx = dt * self.velocity;
+        self.displacement += dx;
+        dx
+    }
+}
+
+/// The listed pairs that join a top-wall disk to a disk that is not one, numbered in list
+/// order: each such pair's slot, into which the pair pass writes its x force (on i)
+/// ([`crate::forces::WallTap`]); [`CrossPairs::wall_force`] sums them in that order, as
+/// [`top_wall_force`] does.
+#[derive(Debug, Default)]
+pub struct CrossPairs {
+    /// Per listed pair: its slot, or [`crate::forces::NOT_CROSSING`].
+    pub slot_of: Vec<u32>,
+    /// Per slot: its pair's index in the list, and whether i is the wall disk (+F) or j (-F).
+    pub pair: Vec<u32>,
+    pub wall_is_i: Vec<bool>,
+    pub slots: Vec<crate::forces::SharedF64>,
+}
+
+impl CrossPairs {
+    pub fn of(list: &crate::neighbours::PairList, role: &[Role]) -> Self {
+        let mut c = CrossPairs::default();
+        for k in 0..list.len() {
+            let (ti, tj) = (role[list.i[k] as usize] == Role::WallMoving, role[list.j[k] as usize] == Role::WallMoving);
+            if ti != tj {
+                c.slot_of.push(c.pair.len() as u32);
+                c.pair.push(k as u32);
+                c.wall_is_i.push(ti);
+            } else {
+                c.slot_of.push(crate::forces::NOT_CROSSING);
+            }
+        }
+        c.slots.resize_with(c.pair.len(), Default::default);
+        c
+    }
+
+    /// The slots of the pairs `pairs` (a range of list indices).
+    pub fn slots_of(&self, pairs: std::ops::Range<usize>) -> std::ops::Range<usize> {
+        let at = |k: usize| self.pair.partition_point(|&p| (p as usize) < k);
+        at(pairs.start)..at(pairs.end)
+    }
+
+    /// F_bulk,x from the slots: the pairs in list order, as [`top_wall_force`] (a pair that
+    /// does not touch holds +0, which leaves the sum as it is: it never is -0).
+    pub fn wall_force(&self) -> f64 {
+        let mut f = 0.0;
+        for (s, &wall_is_i) in self.slots.iter().zip(&self.wall_is_i) {
+            if wall_is_i {
+                f += s.get();
+            } else {
+                f -= s.get();
+            }
+        }
+        f
     }
 }
 

@@ -5,6 +5,7 @@
 //! and a sweep resumes without recomputing finished points.
 
 use fricjam::contact::ContactLaw;
+use fricjam::forces::Execution;
 use fricjam::protocol::shear::DEFAULT_DT;
 use fricjam::protocol::stress::{self, PointSelection, PointSpec, StressProtocol};
 use fricjam::state::{Particles, Role};
@@ -78,6 +79,58 @@ fn steady_flow_bulk_stress_profile_equals_imposed_sigma() {
     for (k, v) in per_bin.iter().enumerate() {
         let b = stats::mean_error(v, 20);
         assert!((b.mean - sigma).abs() < tol(b.sem), "slab {k}: {} +- {} vs {}", b.mean, b.sem, sigma);
+    }
+}
+
+/// Every bit of a wall system's state: disks, springs, contact flags and the top wall.
+fn wall_bits(ws: &WallSystem) -> Vec<u64> {
+    let p = &ws.sim.particles;
+    let mut v: Vec<u64> = Vec::new();
+    for a in [&p.x, &p.y, &p.vx, &p.vy, &p.omega, &p.fx, &p.fy, &p.torque] {
+        v.extend(a.iter().map(|x| x.to_bits()));
+    }
+    v.extend(p.id.iter().map(|&i| i as u64));
+    v.extend(ws.sim.list.spring.iter().flat_map(|s| [s[0].to_bits(), s[1].to_bits()]));
+    v.extend(ws.sim.pair_forces.iter().map(|o| (o.touching as u64) | ((o.sliding as u64) << 1) | (o.fx.to_bits() << 2)));
+    v.extend([ws.velocity, ws.displacement, ws.wall_force, ws.sim.time].map(f64::to_bits));
+    v
+}
+
+#[test]
+fn engine_regions_move_the_top_wall_as_the_serial_step_bit_for_bit() {
+    // a flowing packing (phi 0.78 under a plastic-branch stress): the wall moves, the list is
+    // rebuilt, contacts slide; frictional and frictionless kernels
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+    for (mu, sigma) in [(2.0, 3e-3), (0.0, 1e-3)] {
+        let law = ContactLaw { mu, ..law() };
+        let p = small_protocol(vec![sigma], 100.0);
+        let start = stress::start_state(512, 0.78, 5, &law, DEFAULT_DT, &p).unwrap();
+        let base = WallSystem::from_sheared(start, p.wall_thickness, sigma).unwrap();
+        let (v0, builds0) = (base.velocity, base.sim.list.builds);
+        let mut reference = base.clone();
+        let mut serial = base.clone();
+        serial.sim.execution = Execution::Serial;
+        let mut parallel = base;
+        parallel.sim.execution = Execution::AllThreads;
+        let (mut serial_trace, mut parallel_trace, mut reference_trace) = (Vec::new(), Vec::new(), Vec::new());
+        for block in 0..25 {
+            for _ in 0..40 {
+                reference.step().unwrap();
+                reference_trace.push([reference.velocity, reference.displacement]);
+            }
+            serial.run(40, &mut serial_trace).unwrap();
+            pool.install(|| parallel.run(40, &mut parallel_trace)).unwrap();
+            let r = wall_bits(&reference);
+            assert!(wall_bits(&serial) == r, "mu {mu}: 1 thread differs from the serial step by block {block}");
+            assert!(wall_bits(&parallel) == r, "mu {mu}: 3 threads differ from the serial step by block {block}");
+        }
+        let trace_bits = |t: &[[f64; 2]]| t.iter().flat_map(|s| s.map(f64::to_bits)).collect::<Vec<u64>>();
+        assert_eq!(trace_bits(&serial_trace), trace_bits(&reference_trace), "mu {mu}: the traces differ");
+        assert_eq!(trace_bits(&parallel_trace), trace_bits(&reference_trace), "mu {mu}: the traces differ");
+        // the case is not trivial: the wall changed speed, moved, the list was rebuilt
+        assert!(reference.velocity != v0 && reference.displacement > 0.1, "mu {mu}: V {} -> {}, moved {}", v0, reference.velocity, reference.displacement);
+        assert!(reference.sim.list.builds > builds0 + 5, "mu {mu}: {} builds", reference.sim.list.builds - builds0);
+        assert_eq!(reference.sim.list.builds, parallel.sim.list.builds);
     }
 }
 

@@ -417,6 +417,26 @@ impl JamDetector {
         }
     }
 
+    /// The first step after step `now` (time = step dt) at which [`JamDetector::update`] can
+    /// return tau_jam: the quiet stretch must have lasted the window, and it began at the
+    /// latest quiet time seen or, if the signal is not quiet now, at the next step at the
+    /// earliest.
+    fn earliest_report(&self, now: u64, dt: f64) -> u64 {
+        let t_of = |step: u64| step as f64 * dt;
+        let q = self.quiet_since.unwrap_or(t_of(now + 1));
+        // the test of `update`
+        let complete = |step: u64| t_of(step) - q >= self.window - 1e-9;
+        let guess = ((q + self.window) / dt).floor();
+        let mut step = if guess.is_finite() && guess > 0.0 { (guess as u64).max(now + 1) } else { now + 1 };
+        while step > now + 1 && complete(step - 1) {
+            step -= 1;
+        }
+        while !complete(step) {
+            step += 1;
+        }
+        step
+    }
+
     /// Feed gamma_dot and the strain at time t; returns tau_jam once the window is complete.
     fn update(&mut self, t: f64, gamma_dot: f64, strain: f64) -> Option<f64> {
         let signal = if self.average > 0.0 {
@@ -447,6 +467,11 @@ impl JamDetector {
 
 /// Run the stress-controlled part of one point from a start state.
 pub fn run_point(start: Simulation, spec: &PointSpec, protocol: &StressProtocol) -> Result<PointResult> {
+    run_point_in_stretches(start, spec, protocol, u64::MAX)
+}
+
+/// [`run_point`] with the engine's stretches at most `max_stretch` steps long (1: step by step).
+fn run_point_in_stretches(start: Simulation, spec: &PointSpec, protocol: &StressProtocol, max_stretch: u64) -> Result<PointResult> {
     let t0 = Instant::now();
     let mut ws = WallSystem::from_sheared(start, protocol.wall_thickness, spec.sigma)?;
     let dt = ws.sim.dt;
@@ -483,13 +508,29 @@ pub fn run_point(start: Simulation, spec: &PointSpec, protocol: &StressProtocol)
     };
     record(&ws, &mut s, 0.0);
     det.update(0.0, ws.shear_rate(), 0.0);
+    // the steps run in stretches of the engine (one parallel region each, WallSystem::run)
+    // that end at the next sample and, if a jam stops the run, no later than the first step the
+    // detector could report it at: the run stops where a step-by-step loop would
+    let mut trace = Vec::new();
+    let mut stretch_end = 0;
     for k in 1..=total {
-        ws.step()?;
+        if k > stretch_end {
+            let mut end = (((k - 1) / every + 1) * every).min((k - 1).saturating_add(max_stretch.max(1)));
+            if protocol.stop_when_jammed && tau.is_none() {
+                end = end.min(det.earliest_report(k - 1, dt));
+            }
+            stretch_end = end.min(total);
+            trace.clear();
+            ws.run(stretch_end - (k - 1), &mut trace)?;
+        }
+        // this step's wall velocity and displacement
+        let [velocity, displacement] = trace[(k - 1 - (stretch_end - trace.len() as u64)) as usize];
         let t = k as f64 * dt;
         if tau.is_none() {
-            tau = det.update(t, ws.shear_rate(), ws.displacement / ws.geometry.gap);
+            tau = det.update(t, velocity / ws.geometry.gap, displacement / ws.geometry.gap);
         }
         if k % every == 0 {
+            debug_assert_eq!(k, stretch_end, "a sample reads the state at a stretch's end");
             let b = record(&ws, &mut s, t);
             ws.check_contained()?;
             for i in 0..bins {
@@ -515,6 +556,7 @@ pub fn run_point(start: Simulation, spec: &PointSpec, protocol: &StressProtocol)
             window_start = t;
         }
         if stop {
+            debug_assert_eq!(k, stretch_end, "a jam stops the run at a stretch's end");
             break;
         }
     }
@@ -922,4 +964,36 @@ fn write_private(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = private_tmp(path);
     std::fs::write(&tmp, bytes).map_err(|e| Error::data(tmp.display(), format!("cannot write: {e}")))?;
     std::fs::rename(&tmp, path).map_err(|e| Error::data(path.display(), format!("cannot rename into place: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stretches_of_the_engine_stop_where_a_step_by_step_run_stops() {
+        // N = 256 at phi = 0.7975 under an unstable-region stress jams at once; a loose
+        // threshold and a short window make the detector report it within the run, mid-way
+        // between samples (a sample every 20 steps, the window 267.4 steps; here at step 2512)
+        let protocol = StressProtocol {
+            sigma: vec![6e-4],
+            start_rate: 1e-4,
+            start_strain: 0.02,
+            t_run: 2000.0,
+            jam_window: 13.37,
+            jam_average: 20.0,
+            jam_threshold: 2e-5,
+            profile_interval: 7.0,
+            profile_bins: 4,
+            ..StressProtocol::default()
+        };
+        let law = ContactLaw::default();
+        let spec = PointSpec { index: 0, phi: 0.7975, sigma: 6e-4, sample: 0, seed: 3 };
+        let start = start_state(256, spec.phi, spec.seed, &law, 0.05, &protocol).unwrap();
+        let stepwise = run_point_in_stretches(start.clone(), &spec, &protocol, 1).unwrap();
+        let stretched = run_point(start, &spec, &protocol).unwrap();
+        assert!(stepwise.jammed && stepwise.steps < 40_000 && stepwise.steps % 20 != 0, "not the case meant: jammed {}, {} steps", stepwise.jammed, stepwise.steps);
+        let json = |r: &PointResult| serde_json::to_string(&(PointResult { wall_s: 0.0, ..r.clone() }, &r.series)).unwrap();
+        assert_eq!(json(&stretched), json(&stepwise));
+    }
 }
