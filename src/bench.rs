@@ -1,6 +1,7 @@
 //! `fricjam bench`: throughput of the engine on a prepared sheared scene, raced against LAMMPS
 //! on the same scene; the cost against N (`--scaling`); and speed against error over dt
-//! (`--accuracy`). Everything here prints figures; nothing is a timed test.
+//! (`--accuracy`); the stress protocol's step between walls, engine against serial step
+//! (`--walls`). Everything here prints figures; nothing is a timed test.
 //!
 //! The race: one prepared state (random packing, relaxed, streaming profile imposed) is run
 //! by the engine and, written as a scene JSON, by `reference/bench.py` on 1 and 2 MPI ranks.
@@ -18,6 +19,7 @@ use crate::scene::Scene;
 use crate::simulation::{Simulation, DEFAULT_SKIN};
 use crate::state::Particles;
 use crate::stats;
+use crate::walls::{WallSystem, DEFAULT_WALL_THICKNESS};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -377,6 +379,80 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         engine_1thread_state_hash: single.map(|s| s.state_hash),
         machine_thread_speedup: machine,
         prepare_s,
+    })
+}
+
+/// Steps between two samples of the stress protocol at its defaults (sample_interval 1, dt
+/// 0.05): the engine's stretches in [`walls`].
+pub const WALL_STRETCH: u64 = 20;
+
+/// `--walls SIGMA`: the stress protocol's step. The prepared scene is cut into rough walls
+/// with sigma on the top wall ([`WallSystem::from_sheared`]), then run in the engine's regions
+/// ([`WallSystem::run`], in stretches of [`WALL_STRETCH`] steps as the protocol runs them) and
+/// by the serial step ([`WallSystem::step`]), in turns of [`TURN_STEPS`] so that the
+/// machine's drift falls on both alike.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct WallsBench {
+    pub n: usize,
+    pub n_bulk: usize,
+    pub sigma: f64,
+    pub steps: u64,
+    pub threads: usize,
+    pub engine_atom_steps_per_s: f64,
+    pub serial_atom_steps_per_s: f64,
+    /// engine over serial, in the same invocation.
+    pub speedup: f64,
+    /// [`state_hash`] of both at the end (equal: bit-identical), and the top wall's state.
+    pub engine_state_hash: String,
+    pub serial_state_hash: String,
+    pub same_wall: bool,
+    /// gamma_dot = V / h at the end, and the list builds on the way.
+    pub shear_rate_end: f64,
+    pub list_builds: u64,
+}
+
+pub fn walls(req: &BenchRequest, sigma: f64, threads: usize) -> Result<WallsBench> {
+    let mut sim = prepare_scene(req)?;
+    sim.execution = if threads == 1 { Execution::Serial } else { Execution::Parallel };
+    let mut engine = WallSystem::from_sheared(sim, DEFAULT_WALL_THICKNESS, sigma)?;
+    let mut serial = engine.clone();
+    let builds0 = engine.sim.list.builds;
+    let (mut engine_s, mut serial_s, mut done) = (0.0, 0.0, 0);
+    let mut trace = Vec::new();
+    while done < req.steps {
+        let turn = TURN_STEPS.min(req.steps - done);
+        let t = Instant::now();
+        let mut left = turn;
+        while left > 0 {
+            let stretch = WALL_STRETCH.min(left);
+            trace.clear();
+            engine.run(stretch, &mut trace)?;
+            left -= stretch;
+        }
+        engine_s += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        for _ in 0..turn {
+            serial.step()?;
+        }
+        serial_s += t.elapsed().as_secs_f64();
+        done += turn;
+    }
+    let atom_steps = req.n as f64 * req.steps as f64;
+    let wall_bits = |w: &WallSystem| [w.velocity, w.displacement, w.wall_force].map(f64::to_bits);
+    Ok(WallsBench {
+        n: req.n,
+        n_bulk: engine.geometry.n_bulk,
+        sigma,
+        steps: req.steps,
+        threads,
+        engine_atom_steps_per_s: atom_steps / engine_s,
+        serial_atom_steps_per_s: atom_steps / serial_s,
+        speedup: serial_s / engine_s,
+        engine_state_hash: state_hash(&engine.sim),
+        serial_state_hash: state_hash(&serial.sim),
+        same_wall: wall_bits(&engine) == wall_bits(&serial),
+        shear_rate_end: engine.shear_rate(),
+        list_builds: engine.sim.list.builds - builds0,
     })
 }
 

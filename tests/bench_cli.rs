@@ -22,6 +22,8 @@ fn bad_arguments_exit_2_naming_the_argument() {
         (&["--threads", "0"][..], "threads"),
         (&["--mu", "-1"][..], "mu"),
         (&["--skin", "0"][..], "skin"),
+        (&["--walls", "-0.001"][..], "walls"),
+        (&["--walls", "nan"][..], "walls"),
     ] {
         let base: &[&str] = match name {
             "n" => &["--steps", "1"],
@@ -41,6 +43,8 @@ fn malformed_and_conflicting_flags_exit_2() {
         (&["--threads", "two"][..], "--threads"),
         (&["--scaling", "--against-lammps"][..], "--against-lammps"),
         (&["--accuracy", "--scaling"][..], "--scaling"),
+        (&["--walls", "1e-3", "--against-lammps"][..], "--against-lammps"),
+        (&["--walls"][..], "--walls"),
         (&["--frobnicate"][..], "--frobnicate"),
     ] {
         let (code, err) = bench(args);
@@ -92,4 +96,23 @@ fn threaded_race_also_runs_one_thread_in_turns_and_both_end_in_the_same_state() 
     assert!(machine.is_finite() && machine > 0.0, "machine probe {machine}");
     // the printed speed-up is the ratio of the two printed speeds (round-off only)
     assert!((v["thread_speedup"].as_f64().unwrap() - two / one).abs() <= 1e-12 * two / one);
+}
+
+#[test]
+fn walls_bench_runs_the_engine_and_the_serial_step_to_the_same_state() {
+    // 4000 disks cut into walls: two threads take part; 600 steps: a full turn and a short
+    // one, each in stretches of 20 steps with list builds in between
+    let out = Command::new(env!("CARGO_BIN_EXE_fricjam"))
+        .args(["bench", "--n", "4000", "--steps", "600", "--threads", "2", "--walls", "3e-3", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!((v["threads"].as_u64(), v["steps"].as_u64()), (Some(2), Some(600)));
+    assert_eq!(v["engine_state_hash"], v["serial_state_hash"], "the engine and the serial step must be bit-identical");
+    assert_eq!(v["same_wall"], true);
+    assert!(v["list_builds"].as_u64().unwrap() > 0 && v["shear_rate_end"].as_f64().unwrap() > 0.0, "the wall must move: {v}");
+    let (engine, serial) = (v["engine_atom_steps_per_s"].as_f64().unwrap(), v["serial_atom_steps_per_s"].as_f64().unwrap());
+    // the printed speed-up is the ratio of the two printed speeds (round-off only)
+    assert!(engine > 0.0 && serial > 0.0 && (v["speedup"].as_f64().unwrap() - engine / serial).abs() <= 1e-12 * engine / serial);
 }

@@ -1,6 +1,6 @@
 //! `fricjam bench`: engine throughput on the prepared 8000-disk scene, the race against
 //! LAMMPS (`--against-lammps`), cost against N (`--scaling`) and speed against error over dt
-//! (`--accuracy`). See [`crate::bench`].
+//! (`--accuracy`), the stress protocol's step (`--walls`). See [`crate::bench`].
 
 use crate::bench::{self, BenchRequest};
 use crate::simulation::DEFAULT_SKIN;
@@ -38,6 +38,10 @@ pub struct BenchArgs {
     /// Table of errors and speed over dt instead of the race.
     #[arg(long, conflicts_with = "against_lammps")]
     pub accuracy: bool,
+    /// The stress protocol's step instead of the race: the scene cut into rough walls with
+    /// this shear stress on the top wall, the engine against the serial step.
+    #[arg(long, value_name = "SIGMA", conflicts_with_all = ["accuracy", "against_lammps", "scaling"], allow_negative_numbers = true)]
+    pub walls: Option<f64>,
     #[arg(long)]
     pub json: bool,
 }
@@ -65,7 +69,12 @@ pub fn run(a: BenchArgs) -> crate::Result<()> {
         .build()
         .map_err(|e| Error::Other(format!("thread pool: {e}")))?;
     pool.install(|| {
-        if a.scaling {
+        if let Some(sigma) = a.walls {
+            if !(sigma.is_finite() && sigma >= 0.0) {
+                return Err(Error::invalid("walls", sigma, "the top wall's shear stress SIGMA must be finite and >= 0 (e.g. --walls 2.5e-3)"));
+            }
+            walls(&req, sigma, threads, a.json)
+        } else if a.scaling {
             scaling(&req, threads, a.json)
         } else if a.accuracy {
             accuracy(&req, a.json)
@@ -111,6 +120,22 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
     if let Some(x) = r.ratio_vs_best_lammps {
         println!("ratio vs best LAMMPS: {x:.2}");
     }
+    Ok(())
+}
+
+fn walls(req: &BenchRequest, sigma: f64, threads: usize, json: bool) -> crate::Result<()> {
+    let r = bench::walls(req, sigma, threads)?;
+    if json {
+        return super::print_json(&r);
+    }
+    println!(
+        "walls: N = {} ({} between the walls), phi = {}, sigma = {sigma}, dt = {}, mu = {}, {} steps, {} threads",
+        r.n, r.n_bulk, req.phi, req.dt, req.mu, r.steps, r.threads
+    );
+    let same = if r.engine_state_hash == r.serial_state_hash && r.same_wall { "bit-identical" } else { "DIFFERENT" };
+    println!("engine       {:>10.3e} atom-steps/s  (regions of {} steps; state {})", r.engine_atom_steps_per_s, bench::WALL_STRETCH, r.engine_state_hash);
+    println!("serial step  {:>10.3e} atom-steps/s  (in turns of {} steps with the engine; state {}, {same})", r.serial_atom_steps_per_s, bench::TURN_STEPS, r.serial_state_hash);
+    println!("engine over serial step: {:.2}; gamma_dot at the end {:.3e}, {} list builds", r.speedup, r.shear_rate_end, r.list_builds);
     Ok(())
 }
 
