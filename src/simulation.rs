@@ -166,9 +166,7 @@ impl Simulation {
                 team::Exit::Done => {}
                 team::Exit::NonFinite => return self.check_finite(),
                 team::Exit::Rebuild => {
-                    if !self.lammps_tilt_lag {
-                        self.boundary.advance(self.dt);
-                    }
+                    // the region's box is the interrupted step's (advanced unless the tilt lags)
                     self.list.rebuild_on(&mut self.particles, &mut self.boundary, threads);
                     mid = true;
                 }

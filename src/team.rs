@@ -47,7 +47,7 @@ pub enum Exit {
 }
 
 /// What a region did: steps completed, why it stopped, and the box after the last completed
-/// step (for [`Exit::Rebuild`], before the interrupted one).
+/// step (for [`Exit::Rebuild`], the box the interrupted step's forces see).
 #[derive(Clone, Debug)]
 pub struct Region {
     pub steps: u64,
@@ -127,8 +127,8 @@ fn opening<'a>(forces_box: &LeesEdwards, list: Reference<'a>, candidates: Refere
 }
 
 /// Run up to `steps` steps of `sim` on `threads` threads. With `resume_mid`, the first step's
-/// opening was done before the caller rebuilt the list (and advanced the box, unless
-/// `lammps_tilt_lag`): the region starts it at the pair pass. The caller updates `sim.step`,
+/// opening was done before the caller rebuilt the list (in the box that the region ended with,
+/// the one that step's forces see): the region starts it at the pair pass. The caller updates `sim.step`,
 /// `sim.time` and `sim.boundary` from the result.
 ///
 /// With `wall`, a top wall driven by a stress moves its disks ([`crate::walls::WallSystem::step`]
@@ -220,11 +220,14 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         let movers: Vec<usize> = if top.is_some() { (0..piece.len()).filter(|&q| piece.role[q] == Role::WallMoving).collect() } else { Vec::new() };
         let tap = cross.as_ref().map(|c| WallTap { slot_of: &c.slot_of[range.clone()], slots: &c.slots });
         let my_wall_slots = cross.as_ref().map(|c| &c.slots[c.slots_of(range.clone())]);
-        // the wall's drift, dx = V dt: its disks move at V in the opening (zero kick factors),
-        // x + dt V, as WallSystem::step's x + dx
-        let drift_wall = |piece: &mut ParticlePiece, top: &mut TopWall| {
-            top.drift(dt);
+        // the wall's half kick and drift, dx = V dt: its disks move at V in the opening (zero
+        // kick factors), x + dt V, as WallSystem::step's x + dx; the step's boxes follow it
+        let open_wall = |piece: &mut ParticlePiece, top: &mut TopWall, boxes: &mut (LeesEdwards, LeesEdwards)| {
+            top.half_kick(dt);
+            let dx = top.drift(dt);
             movers.iter().for_each(|&q| piece.vx[q] = top.velocity);
+            top.follow(&mut boxes.0, dx);
+            top.follow(&mut boxes.1, dx);
         };
         // the candidates' springs live in their dense arrays during the region
         candidates.load_springs(springs);
@@ -253,10 +256,9 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             let next = if lag { plan(&b).1 } else { b.clone() };
             ((b.clone(), next), None)
         } else {
-            let boxes = plan(&b);
+            let mut boxes = plan(&b);
             if let Some(top) = top.as_mut() {
-                top.half_kick(dt);
-                drift_wall(&mut piece, top);
+                open_wall(&mut piece, top, &mut boxes);
             }
             let moved = integrator::open_piece(&mut piece, dt, &opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o))), kin);
             (boxes, Some(moved))
@@ -280,7 +282,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 let u2 = max_u2.iter().map(SharedF64::get).fold(0.0, f64::max);
                 let list_strain = reference_xy.map(|(_, _, offset0)| forces_box.strain_since(offset0));
                 if list_strain.is_none_or(|dgamma| neighbours::rebuild_due(u2, dgamma, r_list, skin)) {
-                    break Region { steps: done, exit: Exit::Rebuild, boundary: b };
+                    break Region { steps: done, exit: Exit::Rebuild, boundary: forces_box.clone() };
                 }
                 let s2 = max_s2.iter().map(SharedF64::get).fold(0.0, f64::max);
                 let dgamma_s = offset_s.map_or(f64::INFINITY, |o| forces_box.strain_since(o));
@@ -335,8 +337,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             // close this step and open the next in one pass
             boxes = plan(&b);
             if let Some(top) = top.as_mut() {
-                top.half_kick(dt);
-                drift_wall(&mut piece, top);
+                open_wall(&mut piece, top, &mut boxes);
             }
             let (ok, next_moved) = integrator::close_piece(&mut piece, dt, Some(&opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o)))), kin);
             finite[k].store(ok, Ordering::Relaxed);

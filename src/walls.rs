@@ -31,6 +31,9 @@
 //! bit for bit the same on any number of threads: there the wall's disks drift at V with zero
 //! kick factors, and F_bulk,x is the sum of the slots that the pair pass fills for the pairs
 //! joining the top wall to the rest ([`CrossPairs`]), in list order as in [`top_wall_force`].
+//! In both, the box offset (which no pair sees without images across y) follows the wall,
+//! dx L_y / h per step ([`TopWall::follow`]), so the list is rebuilt when the disks have moved
+//! enough relative to the wall's shear, not when the wall has carried them along.
 //!
 //! Measurements ([`bulk_sample`]) are slab averages over the bulk between the innermost wall
 //! centres (planes through a wall layer would cut its rigid-body constraint forces): a contact's virial r_ij F_ij
@@ -247,6 +250,7 @@ impl WallSystem {
             velocity: self.velocity,
             displacement: self.displacement,
             wall_force: self.wall_force,
+            offset_per_distance: self.sim.boundary.ly / self.geometry.gap,
         }
     }
 
@@ -278,6 +282,7 @@ impl WallSystem {
             }
         }
         self.sim.boundary.advance(dt);
+        wall.follow(&mut self.sim.boundary, dx);
         self.sim.refresh_list();
         self.sim.compute_forces(true);
         wall.wall_force = top_wall_force(&self.sim);
@@ -339,6 +344,8 @@ pub struct TopWall {
     pub displacement: f64,
     /// F_bulk,x at the last force evaluation ([`top_wall_force`]).
     pub wall_force: f64,
+    /// L_y / h: how far the box offset moves per distance the wall moves ([`TopWall::follow`]).
+    pub offset_per_distance: f64,
 }
 
 impl TopWall {
@@ -354,6 +361,17 @@ impl TopWall {
         let dx = dt * self.velocity;
         self.displacement += dx;
         dx
+    }
+
+    /// Move the box offset with the wall's drift dx, by dx L_y / h. Without images across y
+    /// the offset changes no pair's geometry; what it does is give the displacement criteria
+    /// of the list and the contact candidates ([`crate::neighbours`]) the wall's strain since
+    /// their reference, dgamma = dD / h, so that they measure each disk's motion from the
+    /// wall's affine shear, as under Lees-Edwards: the bound holds for any dgamma, and this
+    /// one leaves the wall disks and a linear flow profile (almost) at rest.
+    #[inline]
+    pub fn follow(&self, b: &mut LeesEdwards, dx: f64) {
+        b.offset += dx * self.offset_per_distance;
     }
 }
 

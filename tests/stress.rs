@@ -5,7 +5,7 @@
 //! and a sweep resumes without recomputing finished points.
 
 use fricjam::contact::ContactLaw;
-use fricjam::forces::Execution;
+use fricjam::forces::{self, Execution};
 use fricjam::protocol::shear::DEFAULT_DT;
 use fricjam::protocol::stress::{self, PointSelection, PointSpec, StressProtocol};
 use fricjam::state::{Particles, Role};
@@ -92,7 +92,8 @@ fn wall_bits(ws: &WallSystem) -> Vec<u64> {
     v.extend(p.id.iter().map(|&i| i as u64));
     v.extend(ws.sim.list.spring.iter().flat_map(|s| [s[0].to_bits(), s[1].to_bits()]));
     v.extend(ws.sim.pair_forces.iter().map(|o| (o.touching as u64) | ((o.sliding as u64) << 1) | (o.fx.to_bits() << 2)));
-    v.extend([ws.velocity, ws.displacement, ws.wall_force, ws.sim.time].map(f64::to_bits));
+    v.extend([ws.velocity, ws.displacement, ws.wall_force, ws.sim.time, ws.sim.boundary.offset].map(f64::to_bits));
+    v.push(ws.sim.list.builds);
     v
 }
 
@@ -129,9 +130,37 @@ fn engine_regions_move_the_top_wall_as_the_serial_step_bit_for_bit() {
         assert_eq!(trace_bits(&parallel_trace), trace_bits(&reference_trace), "mu {mu}: the traces differ");
         // the case is not trivial: the wall changed speed, moved, the list was rebuilt
         assert!(reference.velocity != v0 && reference.displacement > 0.1, "mu {mu}: V {} -> {}, moved {}", v0, reference.velocity, reference.displacement);
-        assert!(reference.sim.list.builds > builds0 + 5, "mu {mu}: {} builds", reference.sim.list.builds - builds0);
+        assert!(reference.sim.list.builds >= builds0 + 3, "mu {mu}: {} builds", reference.sim.list.builds - builds0);
         assert_eq!(reference.sim.list.builds, parallel.sim.list.builds);
     }
+}
+
+#[test]
+fn list_forces_of_a_flowing_wall_system_equal_brute_force() {
+    // the list's criterion measures the disks' motion from the wall's affine shear
+    // (TopWall::follow): no contact may be missed between builds while the wall carries the
+    // packing along many skins; checked against all pairs every 25 steps
+    let sigma = 2e-2;
+    let p = small_protocol(vec![sigma], 100.0);
+    let start = stress::start_state(256, 0.75, 5, &law(), DEFAULT_DT, &p).unwrap();
+    let mut ws = WallSystem::from_sheared(start, p.wall_thickness, sigma).unwrap();
+    let builds0 = ws.sim.list.builds;
+    let mut trace = Vec::new();
+    for block in 0..60 {
+        ws.run(25, &mut trace).unwrap();
+        let mut probe = ws.sim.clone();
+        probe.compute_forces(false);
+        let (fx, fy, tq) = forces::brute_force(&ws.sim.particles, &ws.sim.boundary, &ws.sim.law, |a, b| ws.sim.spring_between(a, b));
+        for k in 0..ws.sim.particles.len() {
+            // round-off: the same pair terms summed in a different order
+            let tol = 1e-13;
+            let f = &probe.particles;
+            assert!((f.fx[k] - fx[k]).abs() < tol && (f.fy[k] - fy[k]).abs() < tol && (f.torque[k] - tq[k]).abs() < tol, "block {block} particle {k}");
+        }
+    }
+    let skin = ws.sim.list.skin;
+    assert!(ws.displacement > 20.0 * skin, "the wall moved only {}", ws.displacement);
+    assert!(ws.sim.list.builds > builds0, "no list build");
 }
 
 #[test]
