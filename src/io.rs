@@ -14,10 +14,12 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path).map_err(|e| Error::data(path.display(), format!("cannot rename into place: {e}")))
 }
 
-/// `DIR/.NAME.tmp` beside `path`.
+/// `DIR/.NAME.PID.tmp` beside `path`: private to this process, because shards of one sweep
+/// (`fricjam stress --points K/M`) write the same files (config, summaries) at the same
+/// time, and each rename must install one complete file.
 pub fn temporary_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp"))
+    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
 }
 
 /// The git revision of the source this binary was built from (set by build.rs), with

@@ -98,3 +98,34 @@ fn run_takes_a_stress_configuration() {
     let (code, _, err) = fricjam(&["plot", out.to_str().unwrap(), "--model-a0", "100"]);
     assert_eq!(code, 2, "{err}");
 }
+
+#[test]
+fn shards_started_together_in_a_fresh_folder_both_finish() {
+    // both write config.toml (and the summaries) at once: each through its own temporary file
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("s.toml");
+    std::fs::write(
+        &cfg,
+        "seed = 2\n[system]\nn = 256\nphi = [0.79]\n[stress]\nsigma = [2e-3, 3e-3]\nstart_strain = 0.02\nt_run = 100.0\njam_window = 20.0\nprofile_interval = 50.0\nprofile_bins = 4\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let shard = |k: &str| {
+        Command::new(env!("CARGO_BIN_EXE_fricjam"))
+            .args(["stress", cfg.to_str().unwrap(), "--out", out.to_str().unwrap(), "--points", k, "--no-plots"])
+            .env("RAYON_NUM_THREADS", "1")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (shard("0/2"), shard("1/2"));
+    for (k, child) in [a, b].into_iter().enumerate() {
+        let out = child.wait_with_output().unwrap();
+        assert!(out.status.success(), "shard {k}/2 failed: {}", String::from_utf8_lossy(&out.stderr));
+    }
+    let points = std::fs::read_dir(out.join("points")).unwrap().count();
+    assert_eq!(points, 2, "one point file per shard");
+    let leftovers: Vec<_> = std::fs::read_dir(&out).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}

@@ -918,7 +918,7 @@ pub fn write_summary(
             r.sigma_bulk_flow, r.sigma_bulk_flow_sem, r.pressure_flow, r.z_flow, r.t_end
         );
     }
-    write_private(&out.join("summary.csv"), csv.as_bytes())?;
+    io::write_atomically(&out.join("summary.csv"), csv.as_bytes())?;
     let mut gcsv = String::from("phi,sigma,samples_done,jammed,tau_jam_mean,tau_jam_sem,gamma_dot_flow_mean\n");
     for c in &grid {
         gcsv += &format!(
@@ -926,9 +926,9 @@ pub fn write_summary(
             c.phi, c.sigma, c.samples_done, c.jammed, c.tau_jam_mean, c.tau_jam_sem, c.gamma_dot_flow_mean
         );
     }
-    write_private(&out.join("summary_grid.csv"), gcsv.as_bytes())?;
+    io::write_atomically(&out.join("summary_grid.csv"), gcsv.as_bytes())?;
     let path = out.join("summary.h5");
-    let tmp = private_tmp(&path);
+    let tmp = io::temporary_path(&path);
     let f = hdf5::File::create(&tmp).map_err(|e| Error::data(tmp.display(), format!("cannot create HDF5 file: {e}")))?;
     io::write_provenance(&f, seed, config_toml)?;
     io::write_f64(&f, "phi", phis)?;
@@ -953,18 +953,6 @@ pub fn write_summary(
     Ok((records, grid))
 }
 
-/// A temporary name private to this process: shards of one sweep may rewrite the summary at
-/// the same time, and each rename then installs one complete file.
-fn private_tmp(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
-}
-
-fn write_private(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = private_tmp(path);
-    std::fs::write(&tmp, bytes).map_err(|e| Error::data(tmp.display(), format!("cannot write: {e}")))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::data(path.display(), format!("cannot rename into place: {e}")))
-}
 
 #[cfg(test)]
 mod tests {
