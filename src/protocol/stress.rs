@@ -927,32 +927,29 @@ pub fn write_summary(
         );
     }
     io::write_atomically(&out.join("summary_grid.csv"), gcsv.as_bytes())?;
-    let path = out.join("summary.h5");
-    let tmp = io::temporary_path(&path);
-    let f = hdf5::File::create(&tmp).map_err(|e| Error::data(tmp.display(), format!("cannot create HDF5 file: {e}")))?;
-    io::write_provenance(&f, seed, config_toml)?;
-    io::write_f64(&f, "phi", phis)?;
-    io::write_f64(&f, "sigma", &protocol.sigma)?;
-    let (np, ns) = (phis.len(), protocol.sigma.len());
-    io::write_f64_2d(&f, "tau_jam_mean", np, ns, &grid.iter().map(|c| c.tau_jam_mean).collect::<Vec<_>>())?;
-    io::write_f64_2d(&f, "tau_jam_sem", np, ns, &grid.iter().map(|c| c.tau_jam_sem).collect::<Vec<_>>())?;
-    io::write_f64_2d(&f, "samples_done", np, ns, &grid.iter().map(|c| c.samples_done as f64).collect::<Vec<_>>())?;
-    io::write_f64_2d(&f, "gamma_dot_flow_mean", np, ns, &grid.iter().map(|c| c.gamma_dot_flow_mean).collect::<Vec<_>>())?;
-    let pts = f.create_group("points").map_err(io::h5err("points"))?;
-    let col = |g: &dyn Fn(&PointRecord) -> f64| records.iter().map(g).collect::<Vec<f64>>();
-    io::write_f64(&pts, "phi", &col(&|r| r.phi))?;
-    io::write_f64(&pts, "sigma", &col(&|r| r.sigma))?;
-    io::write_f64(&pts, "sample", &col(&|r| r.sample as f64))?;
-    io::write_f64(&pts, "tau_jam", &col(&|r| r.tau_jam))?;
-    io::write_f64(&pts, "jammed", &col(&|r| r.jammed as u8 as f64))?;
-    io::write_f64(&pts, "gamma_dot_flow", &col(&|r| r.gamma_dot_flow))?;
-    io::write_f64(&pts, "gamma_dot_flow_sem", &col(&|r| r.gamma_dot_flow_sem))?;
-    io::write_f64(&pts, "sigma_bulk_flow", &col(&|r| r.sigma_bulk_flow))?;
-    f.close().map_err(|e| Error::data(path.display(), format!("cannot close HDF5 file: {e}")))?;
-    std::fs::rename(&tmp, &path).map_err(|e| Error::data(path.display(), format!("cannot rename into place: {e}")))?;
+    io::write_h5_atomically(&out.join("summary.h5"), |f| {
+        io::write_provenance(f, seed, config_toml)?;
+        io::write_f64(f, "phi", phis)?;
+        io::write_f64(f, "sigma", &protocol.sigma)?;
+        let (np, ns) = (phis.len(), protocol.sigma.len());
+        io::write_f64_2d(f, "tau_jam_mean", np, ns, &grid.iter().map(|c| c.tau_jam_mean).collect::<Vec<_>>())?;
+        io::write_f64_2d(f, "tau_jam_sem", np, ns, &grid.iter().map(|c| c.tau_jam_sem).collect::<Vec<_>>())?;
+        io::write_f64_2d(f, "samples_done", np, ns, &grid.iter().map(|c| c.samples_done as f64).collect::<Vec<_>>())?;
+        io::write_f64_2d(f, "gamma_dot_flow_mean", np, ns, &grid.iter().map(|c| c.gamma_dot_flow_mean).collect::<Vec<_>>())?;
+        let pts = f.create_group("points").map_err(io::h5err("points"))?;
+        let col = |g: &dyn Fn(&PointRecord) -> f64| records.iter().map(g).collect::<Vec<f64>>();
+        io::write_f64(&pts, "phi", &col(&|r| r.phi))?;
+        io::write_f64(&pts, "sigma", &col(&|r| r.sigma))?;
+        io::write_f64(&pts, "sample", &col(&|r| r.sample as f64))?;
+        io::write_f64(&pts, "tau_jam", &col(&|r| r.tau_jam))?;
+        io::write_f64(&pts, "jammed", &col(&|r| r.jammed as u8 as f64))?;
+        io::write_f64(&pts, "gamma_dot_flow", &col(&|r| r.gamma_dot_flow))?;
+        io::write_f64(&pts, "gamma_dot_flow_sem", &col(&|r| r.gamma_dot_flow_sem))?;
+        io::write_f64(&pts, "sigma_bulk_flow", &col(&|r| r.sigma_bulk_flow))?;
+        Ok(())
+    })?;
     Ok((records, grid))
 }
-
 
 #[cfg(test)]
 mod tests {
