@@ -977,7 +977,7 @@ mod tests {
         let start = start_state(256, spec.phi, spec.seed, &law, 0.05, &protocol).unwrap();
         let stepwise = run_point_in_stretches(start.clone(), &spec, &protocol, 1).unwrap();
         let stretched = run_point(start, &spec, &protocol).unwrap();
-        assert!(stepwise.jammed && stepwise.steps < 40_000 && stepwise.steps % 20 != 0, "not the case meant: jammed {}, {} steps", stepwise.jammed, stepwise.steps);
+        assert!(stepwise.jammed && stepwise.steps < 40_000 && !stepwise.steps.is_multiple_of(20), "not the case meant: jammed {}, {} steps", stepwise.jammed, stepwise.steps);
         let json = |r: &PointResult| serde_json::to_string(&(PointResult { wall_s: 0.0, ..r.clone() }, &r.series)).unwrap();
         assert_eq!(json(&stretched), json(&stepwise));
     }
