@@ -6,20 +6,38 @@
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
+/// Who writes a file, which decides its temporary file ([`temporary_path`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Writers {
+    /// One process at a time: `DIR/.NAME.tmp`, so a killed run's half-written temporary file
+    /// is taken over (and renamed away) by the next write of that file.
+    One,
+    /// Shards of one sweep at once (`fricjam stress --points K/M`: the config and the
+    /// summaries): `DIR/.NAME.PID.tmp`, private to the process, so that each rename installs
+    /// one complete file.
+    Shards,
+}
+
 /// Write `bytes` to `path` through a temporary file in the same folder and a rename.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = temporary_path(path);
+    write_atomically_by(path, bytes, Writers::One)
+}
+
+/// [`write_atomically`] for a file that `writers` may write at the same time.
+pub fn write_atomically_by(path: &Path, bytes: &[u8], writers: Writers) -> Result<()> {
+    let tmp = temporary_path(path, writers);
     std::fs::write(&tmp, bytes).map_err(|e| Error::data(tmp.display(), format!("cannot write: {e}")))?;
     std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(|e| Error::data(tmp.display(), format!("cannot sync: {e}")))?;
     std::fs::rename(&tmp, path).map_err(|e| Error::data(path.display(), format!("cannot rename into place: {e}")))
 }
 
-/// `DIR/.NAME.PID.tmp` beside `path`: private to this process, because shards of one sweep
-/// (`fricjam stress --points K/M`) write the same files (config, summaries) at the same
-/// time, and each rename must install one complete file.
-pub fn temporary_path(path: &Path) -> PathBuf {
+/// The temporary file beside `path` (see [`Writers`]).
+pub fn temporary_path(path: &Path, writers: Writers) -> PathBuf {
     let name = path.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+    match writers {
+        Writers::One => path.with_file_name(format!(".{name}.tmp")),
+        Writers::Shards => path.with_file_name(format!(".{name}.{}.tmp", std::process::id())),
+    }
 }
 
 /// The git revision of the source this binary was built from (set by build.rs), with
@@ -32,7 +50,12 @@ pub fn git_revision() -> &'static str {
 /// handle it opens is dropped when it returns, then the file is flushed, closed and renamed
 /// into place. A kill at any moment leaves either the old file or the new one.
 pub fn write_h5_atomically(path: &Path, fill: impl FnOnce(&hdf5::Group) -> Result<()>) -> Result<()> {
-    let tmp = temporary_path(path);
+    write_h5_atomically_by(path, Writers::One, fill)
+}
+
+/// [`write_h5_atomically`] for a file that `writers` may write at the same time.
+pub fn write_h5_atomically_by(path: &Path, writers: Writers, fill: impl FnOnce(&hdf5::Group) -> Result<()>) -> Result<()> {
+    let tmp = temporary_path(path, writers);
     {
         let file = hdf5::File::create(&tmp).map_err(|e| Error::data(tmp.display(), format!("cannot create HDF5 file: {e}")))?;
         fill(&file)?;

@@ -188,7 +188,8 @@ pub fn execute_with_model(
     let toml_text = cfg.resolved_toml();
     std::fs::create_dir_all(out).map_err(|e| Error::data(out.display(), format!("cannot create: {e}")))?;
     // the run directory names its configuration (for `fricjam run --resume` and `fricjam plot DIR`)
-    crate::io::write_atomically(&out.join("config.toml"), to_run_config(cfg).to_toml().as_bytes())?;
+    // every shard of the sweep writes it, perhaps at once
+    crate::io::write_atomically_by(&out.join("config.toml"), to_run_config(cfg).to_toml().as_bytes(), crate::io::Writers::Shards)?;
     let (records, grid) = if summary_only {
         stress::write_summary(cfg.system.n, &cfg.system.phi, &cfg.contact, cfg.dt, cfg.seed, p, out, &toml_text)?
     } else {

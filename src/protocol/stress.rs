@@ -918,7 +918,7 @@ pub fn write_summary(
             r.sigma_bulk_flow, r.sigma_bulk_flow_sem, r.pressure_flow, r.z_flow, r.t_end
         );
     }
-    io::write_atomically(&out.join("summary.csv"), csv.as_bytes())?;
+    io::write_atomically_by(&out.join("summary.csv"), csv.as_bytes(), io::Writers::Shards)?;
     let mut gcsv = String::from("phi,sigma,samples_done,jammed,tau_jam_mean,tau_jam_sem,gamma_dot_flow_mean\n");
     for c in &grid {
         gcsv += &format!(
@@ -926,8 +926,8 @@ pub fn write_summary(
             c.phi, c.sigma, c.samples_done, c.jammed, c.tau_jam_mean, c.tau_jam_sem, c.gamma_dot_flow_mean
         );
     }
-    io::write_atomically(&out.join("summary_grid.csv"), gcsv.as_bytes())?;
-    io::write_h5_atomically(&out.join("summary.h5"), |f| {
+    io::write_atomically_by(&out.join("summary_grid.csv"), gcsv.as_bytes(), io::Writers::Shards)?;
+    io::write_h5_atomically_by(&out.join("summary.h5"), io::Writers::Shards, |f| {
         io::write_provenance(f, seed, config_toml)?;
         io::write_f64(f, "phi", phis)?;
         io::write_f64(f, "sigma", &protocol.sigma)?;
