@@ -254,13 +254,18 @@ impl WallSystem {
         }
     }
 
+    /// Keep the state of the wall's equation of motion after steps ([`WallSystem::top_wall`]).
+    fn store_top_wall(&mut self, wall: &TopWall) {
+        (self.velocity, self.displacement, self.wall_force) = (wall.velocity, wall.displacement, wall.wall_force);
+    }
+
     /// `steps` velocity-Verlet steps of disks and top wall in the engine's parallel regions
     /// ([`Simulation::run_with_wall`]): [`WallSystem::step`] `steps` times, bit for bit, on any
     /// number of threads. After each step, `[V, displacement]` is appended to `trace`.
     pub fn run(&mut self, steps: u64, trace: &mut Vec<[f64; 2]>) -> Result<()> {
         let mut wall = self.top_wall();
         let result = self.sim.run_with_wall(steps, &mut wall, trace);
-        (self.velocity, self.displacement, self.wall_force) = (wall.velocity, wall.displacement, wall.wall_force);
+        self.store_top_wall(&wall);
         result
     }
 
@@ -289,7 +294,7 @@ impl WallSystem {
         integrator::second_half(&mut self.sim.particles, dt);
         wall.half_kick(dt);
         set_wall_velocities(&mut self.sim.particles, wall.velocity);
-        (self.velocity, self.displacement, self.wall_force) = (wall.velocity, wall.displacement, wall.wall_force);
+        self.store_top_wall(&wall);
         self.sim.step += 1;
         self.sim.time += dt;
         self.sim.check_finite()
