@@ -118,7 +118,8 @@ impl Kinematics {
     /// x, y, vx, vy in one load (a 256-bit vector where the target has one). The record must
     /// not be written concurrently: in a parallel region its owner writes it only in the pass
     /// over its particles (the step's opening), which a barrier separates from the pair pass
-    /// that reads it.
+    /// that reads it, or, for a particle no other thread reads, in its own pair pass after its
+    /// last pair ([`crate::team`]).
     #[inline(always)]
     pub fn position_velocity(&self) -> [f64; 4] {
         // SAFETY: the four fields are consecutive f64-sized atomics at the start of a
@@ -342,7 +343,7 @@ impl<'a, T: ImageCode> PairSet<'a, T> {
     }
 
     /// The pairs [start, end) of the set (their record index stays the set's).
-    fn block(&self, start: usize, end: usize) -> PairSet<'a, T> {
+    pub fn block(&self, start: usize, end: usize) -> PairSet<'a, T> {
         let code = if self.code.is_empty() { self.code } else { &self.code[start..end] };
         PairSet { i: &self.i[start..end], j: &self.j[start..end], image_x: &self.image_x[start..end], image_y: &self.image_y[start..end], code, index: self.index.map(|x| &x[start..end]) }
     }
@@ -428,7 +429,7 @@ pub const BLOCK: usize = 64;
 const _: () = assert!(BLOCK <= 64, "a block's flags are the bits of a u64");
 
 /// Stack arrays of one block: inputs and results.
-struct Block {
+pub struct Block {
     dx: [f64; BLOCK],
     dy: [f64; BLOCK],
     dvx: [f64; BLOCK],
@@ -454,8 +455,14 @@ struct Block {
     check_bits: u64,
 }
 
+impl Default for Block {
+    fn default() -> Self {
+        Block::new()
+    }
+}
+
 impl Block {
-    fn new() -> Self {
+    pub fn new() -> Self {
         let z = [0.0; BLOCK];
         Block { dx: z, dy: z, dvx: z, dvy: z, wi: z, wj: z, ri: z, rj: z, s0: z, s1: z, n0: z, n1: z, fx: z, fy: z, ti: z, tj: z, touching: [false; BLOCK], check: [false; BLOCK], touching_bits: 0, check_bits: 0 }
     }
@@ -619,10 +626,14 @@ fn image_code(n: f64) -> i8 {
 /// `record` is not empty, each pair's result stored there at its index (the caller zeroes the
 /// rest).
 pub fn pair_piece<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &PairSet<T>, springs: &mut [[f64; 2]], acc: &mut Accumulator, record: &mut [PairOutput]) {
+    pair_piece_in(c, kin, pairs, springs, acc, record, &mut Block::new());
+}
+
+/// [`pair_piece`] with the caller's scratch block, for a pass that goes in many short calls.
+pub fn pair_piece_in<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &PairSet<T>, springs: &mut [[f64; 2]], acc: &mut Accumulator, record: &mut [PairOutput], b: &mut Block) {
     let count = pairs.len();
     let springs = &mut springs[..count];
     let recording = !record.is_empty();
-    let mut b = Block::new();
     let mut start = 0;
     while start < count {
         let end = count.min(start + BLOCK);
@@ -646,7 +657,7 @@ pub fn pair_piece<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &Pai
             continue;
         }
         let bs = &mut springs[start..end];
-        frictional_block(c, kin, &mut b, &block, bs);
+        frictional_block(c, kin, b, &block, bs);
         // 3: the pairs that may slide through the exact kernel (rare), then every result onto
         // its particles (and the record)
         let mut flagged = b.check_bits;
@@ -663,7 +674,7 @@ pub fn pair_piece<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &Pai
                 b.check_bits &= !(1 << u);
             }
         }
-        acc.add_block(&b, &block);
+        acc.add_block(b, &block);
         if let Some(tap) = acc.wall {
             (0..len).for_each(|u| tap.write(index_of(u), b.fx[u]));
         }
@@ -963,6 +974,22 @@ fn slot_sum(slots: &[SharedF64], from: usize, to: usize) -> (f64, f64, f64) {
     (sx, sy, st)
 }
 
+/// The records `records[q]` of particles with these positions, velocities and spins (the
+/// radii stay): what the pair pass reads after a drift.
+pub fn store_motion(records: &[Kinematics], x: &[f64], y: &[f64], vx: &[f64], vy: &[f64], omega: &[f64]) {
+    let k = records.len();
+    let (x, y, vx, vy, om) = (&x[..k], &y[..k], &vx[..k], &vy[..k], &omega[..k]);
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    let from = 0;
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    // SAFETY: AVX2 is enabled for the whole build; the slices above bound every index
+    let from = unsafe { lanes::store_motion(records, x, y, vx, vy, om) };
+    for q in from..k {
+        let r = &records[q];
+        (r.x.set(x[q]), r.y.set(y[q]), r.vx.set(vx[q]), r.vy.set(vy[q]), r.omega.set(om[q]));
+    }
+}
+
 /// A thread's range of the particle arrays, [base, base + len), for the per-particle passes.
 pub struct ParticlePiece<'a> {
     pub base: usize,
@@ -1083,17 +1110,7 @@ impl<'a> ParticlePiece<'a> {
     /// records were fully stored at its start (radii do not change within a region).
     pub fn store_motion(&self, kin: &[Kinematics]) {
         let k = self.len();
-        let (x, y, vx, vy, om) = (&self.x[..k], &self.y[..k], &self.vx[..k], &self.vy[..k], &self.omega[..k]);
-        let records = &kin[self.base..self.base + k];
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
-        let from = 0;
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-        // SAFETY: AVX2 is enabled for the whole build; the slices above bound every index
-        let from = unsafe { lanes::store_motion(records, x, y, vx, vy, om) };
-        for q in from..k {
-            let r = &records[q];
-            (r.x.set(x[q]), r.y.set(y[q]), r.vx.set(vx[q]), r.vy.set(vy[q]), r.omega.set(om[q]));
-        }
+        store_motion(&kin[self.base..self.base + k], &self.x[..k], &self.y[..k], &self.vx[..k], &self.vy[..k], &self.omega[..k]);
     }
 
     /// Zero this piece's forces and torques (before a pair pass adds onto them).

@@ -5,7 +5,7 @@
 //! ([`open_piece`], [`close_piece`]) move all alike, a wall disk with zero kick factors
 //! ([`ParticlePiece::set_kick_factors`]), so that it drifts at the velocity its wall gave it.
 
-use crate::forces::{Kinematics, ParticlePiece};
+use crate::forces::{store_motion, Kinematics, ParticlePiece};
 use crate::state::{Particles, Role};
 
 /// v += dt/2 F/m, x += dt v, omega += dt/2 T/I.
@@ -86,9 +86,7 @@ pub fn open_piece(p: &mut ParticlePiece, dt: f64, opening: &Opening, kin: &[Kine
 pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: &[Kinematics]) -> (bool, Option<Displacements>) {
     let k = p.len();
     if let Some(&Opening { list: Some(list), candidates: Some(candidates) }) = next {
-        let (finite, moved) = close_and_open(p, dt, list, candidates);
-        // the region's first opening stored the radii
-        p.store_motion(kin);
+        let (finite, moved) = close_and_open(p, dt, list, candidates, kin, 0..k);
         return (finite, Some(moved));
     }
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
@@ -117,36 +115,58 @@ pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: 
     (finite, next.map(|o| finish_opening(p, o, kin)))
 }
 
-/// The usual case of [`close_piece`], both references there, as one
-/// loop that vectorises: the close, the opening, both displacement maxima (the arithmetic of
+/// Particles per stretch of [`close_and_open`]: its arrays (15 f64 a particle) stay in the L1
+/// cache until the records are stored.
+const CLOSE_STRETCH: usize = 256;
+
+/// The usual case of [`close_piece`], both references there, on the piece's particles
+/// `range` (local indices; the references are piece-long): one loop that vectorises, for the
+/// close, the opening, both displacement maxima (the arithmetic of
 /// [`crate::neighbours::max_displacement2`]) and the zeroing of the forces for the next pair
-/// pass, with one read of each array.
-fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64], &[f64], f64), (xs, ys, strains): (&[f64], &[f64], f64)) -> (bool, Displacements) {
+/// pass, with one read of each array; then the records, stretch by stretch, while the
+/// stretch's motion is still in cache. The team closes a piece in several ranges as its pair
+/// pass completes them ([`crate::team`]); the flag and the maxima of the ranges combine by
+/// `&&` and `max`, so any cut gives the bits of one call on the whole piece.
+pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64], &[f64], f64), (xs, ys, strains): (&[f64], &[f64], f64), kin: &[Kinematics], range: std::ops::Range<usize>) -> (bool, Displacements) {
     let k = p.len();
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
     let (fx, fy, tq) = (&mut p.fx[..k], &mut p.fy[..k], &mut p.torque[..k]);
     let factors = &p.kick[..k];
     let (x0, y0, xs, ys) = (&x0[..k], &y0[..k], &xs[..k], &ys[..k]);
+    // the region's first opening stored the radii
+    let records = &kin[p.base..p.base + k];
     // the maxima as bit patterns: a sum of squares is +0, positive or NaN, and the bits of
     // non-negative doubles order as their values; an integer max vectorises, f64::max does not
     let (mut bad, mut list, mut candidates) = (0u8, 0u64, 0u64);
-    for q in 0..k {
-        let [dtfm, dtirotate] = factors[q];
-        let (f_x, f_y, t) = (fx[q], fy[q], tq[q]);
-        let (mut vxq, mut vyq, mut omq) = (vx[q] + dtfm * f_x, vy[q] + dtfm * f_y, om[q] + dtirotate * t);
-        bad |= (vxq * 0.0 + vyq * 0.0 + omq * 0.0 != 0.0) as u8;
-        vxq += dtfm * f_x;
-        vyq += dtfm * f_y;
-        omq += dtirotate * t;
-        let (xq, yq) = (x[q] + dt * vxq, y[q] + dt * vyq);
-        (vx[q], vy[q], om[q], x[q], y[q]) = (vxq, vyq, omq, xq, yq);
-        (fx[q], fy[q], tq[q]) = (0.0, 0.0, 0.0);
-        let (ux, uy) = (xq - x0[q] - strain0 * y0[q], yq - y0[q]);
-        list = list.max((ux * ux + uy * uy).to_bits());
-        let (ux, uy) = (xq - xs[q] - strains * ys[q], yq - ys[q]);
-        candidates = candidates.max((ux * ux + uy * uy).to_bits());
+    for from in range.clone().step_by(CLOSE_STRETCH) {
+        let to = range.end.min(from + CLOSE_STRETCH);
+        for q in from..to {
+            let [dtfm, dtirotate] = factors[q];
+            let (f_x, f_y, t) = (fx[q], fy[q], tq[q]);
+            let (mut vxq, mut vyq, mut omq) = (vx[q] + dtfm * f_x, vy[q] + dtfm * f_y, om[q] + dtirotate * t);
+            bad |= (vxq * 0.0 + vyq * 0.0 + omq * 0.0 != 0.0) as u8;
+            vxq += dtfm * f_x;
+            vyq += dtfm * f_y;
+            omq += dtirotate * t;
+            let (xq, yq) = (x[q] + dt * vxq, y[q] + dt * vyq);
+            (vx[q], vy[q], om[q], x[q], y[q]) = (vxq, vyq, omq, xq, yq);
+            (fx[q], fy[q], tq[q]) = (0.0, 0.0, 0.0);
+            let (ux, uy) = (xq - x0[q] - strain0 * y0[q], yq - y0[q]);
+            list = list.max((ux * ux + uy * uy).to_bits());
+            let (ux, uy) = (xq - xs[q] - strains * ys[q], yq - ys[q]);
+            candidates = candidates.max((ux * ux + uy * uy).to_bits());
+        }
+        store_motion(&records[from..to], &x[from..to], &y[from..to], &vx[from..to], &vy[from..to], &om[from..to]);
     }
     (bad == 0, Displacements { list: f64::from_bits(list), candidates: f64::from_bits(candidates) })
+}
+
+impl Displacements {
+    /// The maxima of two parts of a piece.
+    pub fn max(self, other: Displacements) -> Displacements {
+        let max = |a: f64, b: f64| f64::from_bits(a.to_bits().max(b.to_bits()));
+        Displacements { list: max(self.list, other.list), candidates: max(self.candidates, other.candidates) }
+    }
 }
 
 fn finish_opening(p: &ParticlePiece, opening: &Opening, kin: &[Kinematics]) -> Displacements {

@@ -34,6 +34,10 @@ pub struct Simulation {
     /// Only for exact trajectory cross-checks against LAMMPS (`fricjam validate`); the default
     /// uses the offset of the current positions.
     pub lammps_tilt_lag: bool,
+    /// Pieces (a thread's particles) at least this large close their particles inside the pair
+    /// pass ([`crate::team::CLOSE_IN_SWEEP_FROM`], the default); the bits are the same either
+    /// way, so this is only a speed setting (tests lower it to run that path on small systems).
+    pub close_in_sweep_from: usize,
 }
 
 impl Simulation {
@@ -82,6 +86,7 @@ impl Simulation {
             pair_forces: Vec::new(),
             execution: Execution::Parallel,
             lammps_tilt_lag: false,
+            close_in_sweep_from: crate::team::CLOSE_IN_SWEEP_FROM,
         };
         sim.list.rebuild(&mut sim.particles, &mut sim.boundary);
         sim.compute_forces(false);

@@ -11,6 +11,12 @@
 //!    [`Kinematics`] records, and the largest displacements since the list build and since
 //!    the candidates were chosen ([`integrator::close_piece`]).
 //!
+//! A piece of at least [`CLOSE_IN_SWEEP_FROM`] particles (more than a core's L2 holds) does
+//! pass 2 for its interior particles inside pass 1: the pairs run in order of i and always have
+//! j > i, so a particle before the next pair's i has all its forces, and is closed and opened
+//! while its data is still in cache; its halo particles follow the barrier. Other threads
+//! read only halo records, so moving an interior particle early is not visible to them.
+//!
 //! Every pair and particle is computed by the same arithmetic whoever owns it, so the result
 //! is bit-identical for any thread count. A region ends when its steps are done, when the
 //! displacement criterion asks for a list build (serial, done by the caller between regions,
@@ -22,7 +28,7 @@
 use crate::boundary::LeesEdwards;
 use crate::contact::PairOutput;
 use crate::forces::{self, CandidatePairs, ContactCandidates, PairContext, ParticlePiece, SharedF64, WallTap};
-use crate::integrator;
+use crate::integrator::{self, Displacements};
 use crate::neighbours;
 use crate::simulation::Simulation;
 use crate::state::Role;
@@ -161,6 +167,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let start_box = sim.boundary.clone();
     let reference_xy = (list.x0.len() == n).then_some((&list.x0[..], &list.y0[..], list.offset0));
     let (r_list, skin) = (list.r_list, list.skin);
+    let close_in_sweep_from = sim.close_in_sweep_from;
 
     // the pairs that join the top wall to the rest, whose forces move it
     let cross = wall.as_ref().map(|_| CrossPairs::of(list, &sim.particles.role));
@@ -243,6 +250,9 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             (forces_box, next)
         };
         let pieces = piece.base..piece.base + piece.len();
+        let sweep_close = piece.len() >= close_in_sweep_from;
+        let (interior, halo) = piece_runs(halo_start, piece.base, piece.len());
+        let mut scratch = forces::Block::new();
         // this thread's contact candidates, with the positions and offset they were chosen at
         let mut offset_s = contact_offset;
         let piece_reference = reference_xy.map(|(x0, y0, offset0)| (&x0[pieces.clone()], &y0[pieces.clone()], offset0));
@@ -310,6 +320,47 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 &mut []
             };
             let (pairs, candidate_springs) = candidates.pairs_and_springs();
+            if let (false, None, Some(_), Some(o), true) = (last, top.as_ref(), piece_reference, offset_s, sweep_close) {
+                // the pair pass with the close of this step and the opening of the next behind
+                // it (Lees-Edwards: the next step's box does not depend on the forces)
+                let upcoming = plan(next_box);
+                let next = opening(&upcoming.0, piece_reference, Some((&xs[..], &ys[..], o)));
+                let (Some(list_reference), Some(candidate_reference)) = (next.list, next.candidates) else { unreachable!("both references given") };
+                let close = |piece: &mut ParticlePiece, run: std::ops::Range<usize>, (ok, moved): (bool, Displacements)| {
+                    let (f, m) = integrator::close_and_open(piece, dt, list_reference, candidate_reference, kin, run);
+                    (ok && f, moved.max(m))
+                };
+                let mut closed = (true, Displacements { list: 0.0, candidates: 0.0 });
+                let mut sweep = Sweep::new(&interior);
+                let count = pairs.len();
+                let mut start = 0;
+                loop {
+                    let end = count.min(start + SWEEP_PAIRS);
+                    forces::pair_piece_in(&ctx, kin, &pairs.block(start, end), &mut candidate_springs[start..end], &mut piece.accumulator(slots), &mut [], &mut scratch);
+                    // pairs run in order of i, and j > i: the particles before the next pair's
+                    // i have all their pairs done
+                    let complete = if end < count { pairs.i[end] as usize - piece.base } else { piece.len() };
+                    while let Some(run) = sweep.next_upto(complete) {
+                        closed = close(&mut piece, run, closed);
+                    }
+                    if end == count {
+                        break;
+                    }
+                    start = end;
+                }
+                barrier.wait();
+                piece.gather_halo(halo_start, slots);
+                for run in &halo {
+                    closed = close(&mut piece, run.clone(), closed);
+                }
+                done += 1;
+                b = next_box.clone();
+                boxes = upcoming;
+                finite[k].store(closed.0, Ordering::Relaxed);
+                moved = Some(closed.1);
+                forces_zeroed = true;
+                continue;
+            }
             let mut acc = piece.accumulator(slots);
             acc.wall = tap;
             forces::pair_piece(&ctx, kin, &pairs, candidate_springs, &mut acc, record);
@@ -379,6 +430,66 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     work.kick = kick;
     sim.list.work = work;
     result
+}
+
+/// Pieces of at least this many particles close each step's particles in its pair pass, as
+/// soon as their pairs are done (while their forces and records are in cache), instead of in a
+/// pass of their own; the bits are the same. Measured on the development machine (2 MiB L2 per
+/// core), speed with it over speed without, 1 thread, tiled sheared scenes: 0.92-0.96 at 8000
+/// particles, 1.09-1.11 at 32000, 1.14-1.22 at 512000 (2 threads at 8000: 0.87-0.92). A piece
+/// of 16000 particles has about 4 MiB of per-step data, twice the L2.
+pub const CLOSE_IN_SWEEP_FROM: usize = 16_000;
+
+/// Pairs of a pair pass between two looks at which particles it has completed.
+const SWEEP_PAIRS: usize = 4 * forces::BLOCK;
+
+/// A piece's particles (local indices) in runs: the interior ones, whose forces the piece's own
+/// pair pass completes in order, and the halo ones, whose forces are the slot sums gathered
+/// after the pass's barrier. Other threads read the records of halo particles only, so the
+/// owner may move an interior particle as soon as its pairs are done.
+fn piece_runs(halo_start: &[u32], base: usize, len: usize) -> (Vec<std::ops::Range<usize>>, Vec<std::ops::Range<usize>>) {
+    let is_halo = |q: usize| !halo_start.is_empty() && halo_start[base + q] < halo_start[base + q + 1];
+    let (mut interior, mut halo) = (Vec::new(), Vec::new());
+    let mut q = 0;
+    while q < len {
+        let (start, kind) = (q, is_halo(q));
+        while q < len && is_halo(q) == kind {
+            q += 1;
+        }
+        if kind { &mut halo } else { &mut interior }.push(start..q);
+    }
+    (interior, halo)
+}
+
+/// The interior runs of a piece, handed out in order up to a growing bound.
+struct Sweep<'a> {
+    runs: &'a [std::ops::Range<usize>],
+    /// Interior particles before this are handed out.
+    done: usize,
+}
+
+impl<'a> Sweep<'a> {
+    fn new(runs: &'a [std::ops::Range<usize>]) -> Self {
+        Sweep { runs, done: 0 }
+    }
+
+    /// The next range of interior particles before `bound` not yet handed out, if any.
+    fn next_upto(&mut self, bound: usize) -> Option<std::ops::Range<usize>> {
+        while let Some(run) = self.runs.first() {
+            let (from, to) = (run.start.max(self.done), run.end.min(bound));
+            if run.end <= bound {
+                self.runs = &self.runs[1..];
+            }
+            if from < to {
+                self.done = to;
+                return Some(from..to);
+            }
+            if run.end > bound {
+                return None;
+            }
+        }
+        None
+    }
 }
 
 #[cfg(test)]

@@ -1,5 +1,5 @@
 //! The optimised step (fused passes, blocked kernel, scatter with halo slots, multi-step
-//! parallel regions) must equal the straightforward one (`Simulation::step_reference`: serial separate passes,
+//! parallel regions, the close inside the pair pass) must equal the straightforward one (`Simulation::step_reference`: serial separate passes,
 //! `contact::frictional_reference`, branchy gather) bit for bit, over sheared frictional runs
 //! with many list rebuilds, sliding contacts and Lees-Edwards crossings.
 
@@ -38,6 +38,11 @@ fn optimised_step_equals_reference_step_bit_for_bit() {
         let mut reference = base.clone().with_execution(Execution::Serial);
         let mut serial = base.clone().with_execution(Execution::Serial);
         let mut parallel = base.clone().with_execution(Execution::AllThreads);
+        // the close inside the pair pass (team::CLOSE_IN_SWEEP_FROM), on 3 threads and on 1
+        let mut swept = base.clone().with_execution(Execution::AllThreads);
+        swept.close_in_sweep_from = 0;
+        let mut swept_serial = base.clone().with_execution(Execution::Serial);
+        swept_serial.close_in_sweep_from = 0;
         let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
         let (mut sliding_seen, mut checked) = (0usize, 0usize);
         for block in 0..30 {
@@ -47,9 +52,13 @@ fn optimised_step_equals_reference_step_bit_for_bit() {
             }
             // 40 steps in one call: parallel regions over many steps, ended by list builds
             pool.install(|| parallel.run(40).unwrap());
+            pool.install(|| swept.run(40).unwrap());
+            swept_serial.run(40).unwrap();
             let r = bits(&reference);
             assert!(bits(&serial) == r, "mu {mu}: serial optimised differs at block {block}");
             assert!(bits(&parallel) == r, "mu {mu}: parallel optimised differs at block {block}");
+            assert!(bits(&swept) == r, "mu {mu}: parallel, closing in the pair pass, differs at block {block}");
+            assert!(bits(&swept_serial) == r, "mu {mu}: one thread, closing in the pair pass, differs at block {block}");
             sliding_seen += reference.pair_forces.iter().filter(|o| o.sliding).count();
             checked += 1;
         }
