@@ -460,8 +460,12 @@ pub fn walls(req: &BenchRequest, sigma: f64, threads: usize) -> Result<WallsBenc
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ScalingRow {
     pub n: usize,
+    /// Steps of all rounds together.
     pub steps: u64,
+    /// The best round's throughput (the least disturbed by the machine's drift).
     pub atom_steps_per_s: f64,
+    /// Each round's throughput, in order.
+    pub rounds_atom_steps_per_s: Vec<f64>,
     /// Heap bytes of the simulation state (Vec capacities) per particle.
     pub bytes_per_particle: f64,
     pub list_builds: u64,
@@ -471,17 +475,23 @@ pub struct ScalingRow {
 
 pub const SCALING_N: [usize; 5] = [2000, 8000, 32000, 128000, 512000];
 
-/// Steps for size n: about 1e8 atom-steps, at least 200 steps (~ 10 s at 1e7 atom-steps/s).
+/// Rounds of `--scaling`: each round runs every size once, so that a drift of the machine's
+/// speed over the minutes (±15 % on the development machine) falls on all sizes alike.
+pub const SCALING_ROUNDS: usize = 3;
+
+/// Steps of one round for size n: about 3e7 atom-steps, at least 100 steps (~ 3 s at 1e7
+/// atom-steps/s).
 pub fn scaling_steps(n: usize) -> u64 {
-    (1e8 / n as f64).round().clamp(200.0, 20000.0) as u64
+    (3e7 / n as f64).round().clamp(100.0, 20000.0) as u64
 }
 
 /// Throughput against N. N = 2000 and 8000 are prepared directly; larger N tile the relaxed
 /// periodic 8000-disk packing k x k times (still relaxed and periodic; preparing 512000 disks
 /// by steepest descent would dominate the run), then the list sort gives the same locality.
+/// All sizes are prepared first, then run in [`SCALING_ROUNDS`] rounds.
 pub fn scaling(req: &BenchRequest, sizes: &[usize], serial: bool) -> Result<Vec<ScalingRow>> {
-    let mut rows = Vec::new();
     let mut base: Option<(Particles, LeesEdwards)> = None;
+    let mut runs = Vec::new();
     for &n in sizes {
         let t0 = Instant::now();
         let (p, b) = if n <= 8000 || n % 8000 != 0 || !is_square(n / 8000) {
@@ -497,20 +507,31 @@ pub fn scaling(req: &BenchRequest, sizes: &[usize], serial: bool) -> Result<Vec<
         if serial {
             sim.execution = Execution::Serial;
         }
-        let prepare_s = t0.elapsed().as_secs_f64();
-        let steps = scaling_steps(n);
-        let e = run_engine(&mut sim, steps)?;
-        rows.push(ScalingRow {
-            n,
-            steps,
-            atom_steps_per_s: e.atom_steps_per_s,
-            bytes_per_particle: sim.heap_bytes() as f64 / n as f64,
-            list_builds: e.list_builds,
-            pairs_per_particle: sim.list.len() as f64 / n as f64,
-            prepare_s,
-        });
+        let builds0 = sim.list.builds;
+        runs.push((sim, t0.elapsed().as_secs_f64(), builds0, Vec::new()));
     }
-    Ok(rows)
+    for _ in 0..SCALING_ROUNDS {
+        for (sim, _, _, rounds) in runs.iter_mut() {
+            let e = run_engine(sim, scaling_steps(sim.particles.len()))?;
+            rounds.push(e.atom_steps_per_s);
+        }
+    }
+    Ok(runs
+        .into_iter()
+        .map(|(sim, prepare_s, builds0, rounds)| {
+            let n = sim.particles.len();
+            ScalingRow {
+                n,
+                steps: scaling_steps(n) * SCALING_ROUNDS as u64,
+                atom_steps_per_s: rounds.iter().copied().fold(0.0, f64::max),
+                rounds_atom_steps_per_s: rounds,
+                bytes_per_particle: sim.heap_bytes() as f64 / n as f64,
+                list_builds: sim.list.builds - builds0,
+                pairs_per_particle: sim.list.len() as f64 / n as f64,
+                prepare_s,
+            }
+        })
+        .collect())
 }
 
 fn is_square(k: usize) -> bool {

@@ -145,13 +145,18 @@ fn scaling(req: &BenchRequest, threads: usize, json: bool) -> crate::Result<()> 
     if json {
         return super::print_json(&serde_json::json!({ "threads": threads, "rows": rows, "peak_rss_bytes": peak }));
     }
-    println!("threads {threads}; phi {}, rate {}, dt {}, mu {}", req.phi, req.rate, req.dt, req.mu);
-    println!("{:>8} {:>7} {:>14} {:>10} {:>9} {:>7} {:>9}", "N", "steps", "atom-steps/s", "B/particle", "pairs/N", "builds", "prep s");
+    println!("threads {threads}; phi {}, rate {}, dt {}, mu {}; {} rounds over all sizes, the best round's throughput", req.phi, req.rate, req.dt, req.mu, bench::SCALING_ROUNDS);
+    println!("{:>8} {:>7} {:>14} {:>10} {:>9} {:>7} {:>9}  rounds (M atom-steps/s)", "N", "steps", "atom-steps/s", "B/particle", "pairs/N", "builds", "prep s");
     for r in &rows {
+        let rounds: Vec<String> = r.rounds_atom_steps_per_s.iter().map(|x| format!("{:.1}", x / 1e6)).collect();
         println!(
-            "{:>8} {:>7} {:>14.4e} {:>10.0} {:>9.3} {:>7} {:>9.1}",
-            r.n, r.steps, r.atom_steps_per_s, r.bytes_per_particle, r.pairs_per_particle, r.list_builds, r.prepare_s
+            "{:>8} {:>7} {:>14.4e} {:>10.0} {:>9.3} {:>7} {:>9.1}  {}",
+            r.n, r.steps, r.atom_steps_per_s, r.bytes_per_particle, r.pairs_per_particle, r.list_builds, r.prepare_s, rounds.join(" ")
         );
+    }
+    let rate_of = |n: usize| rows.iter().find(|r| r.n == n).map(|r| r.atom_steps_per_s);
+    if let (Some(a), Some(b)) = (rate_of(8000), rate_of(512000)) {
+        println!("N = 8000 over N = 512000: {:.2} (the goal: at most 1.5)", a / b);
     }
     if let Some(p) = peak {
         println!("peak RSS of the process (VmHWM): {:.1} MiB", p as f64 / (1 << 20) as f64);
