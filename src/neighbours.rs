@@ -280,7 +280,7 @@ impl Cells<'_> {
                 // integer division per row, not per cell)
                 let (mut column, mut nx) = (first.rem_euclid(ncx as isize) as usize, first.div_euclid(ncx as isize) as i32);
                 for _ in first..=last {
-                    let c = serpentine(row as usize, column, ncx);
+                    let c = cell_index(row as usize, column, ncx);
                     // the cell's image: its particles' images near a are shifted by this
                     let im = Image { nx, ny: ny as i32 };
                     let (sx, sy) = b.shift(im);
@@ -367,16 +367,20 @@ pub fn rebuild_due(max_u2: f64, dgamma: f64, r_list: f64, skin: f64) -> bool {
     2.0 * max_u2.sqrt() + dgamma.abs() * r_list > skin
 }
 
-/// The cell of a (wrapped) position, numbered row by row in serpentine order (odd rows run
-/// right to left) so that consecutive cells are adjacent.
+/// The cell of a (wrapped) position, numbered row by row, each row left to right.
 fn cell_key(x: f64, y: f64, b: &LeesEdwards, ncx: usize, ncy: usize) -> u32 {
     let cx = ((x / (b.lx / ncx as f64)).floor() as usize).min(ncx - 1);
     let cy = ((y / (b.ly / ncy as f64)).floor() as usize).min(ncy - 1);
-    serpentine(cy, cx, ncx) as u32
+    cell_index(cy, cx, ncx) as u32
 }
 
-fn serpentine(row: usize, column: usize, ncx: usize) -> usize {
-    row * ncx + if row % 2 == 0 { column } else { ncx - 1 - column }
+/// Row-major cells: as the pair pass walks a row's particles to the right, their partners in
+/// the row above (which the sort puts one row further on in memory) also run forward, so both
+/// of the pass's streams through the records ascend. Serpentine order (odd rows right to
+/// left, consecutive cells adjacent) made the upper stream descend; it ran 12-30 % slower at
+/// 32000-512000 disks (1 and 2 threads) and the same at 8000.
+fn cell_index(row: usize, column: usize, ncx: usize) -> usize {
+    row * ncx + column
 }
 
 /// Stable counting sort of `keys` (each < `buckets`): the start of each bucket in sorted order
