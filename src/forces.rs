@@ -974,8 +974,9 @@ fn slot_sum(slots: &[SharedF64], from: usize, to: usize) -> (f64, f64, f64) {
     (sx, sy, st)
 }
 
-/// The records `records[q]` of particles with these positions, velocities and spins (the
-/// radii stay): what the pair pass reads after a drift.
+/// The records `records[q]` of particles with these positions, velocities and spins: what the
+/// pair pass reads after a drift. The radii stay (a region's first opening stored them, and
+/// they do not change within a region).
 pub fn store_motion(records: &[Kinematics], x: &[f64], y: &[f64], vx: &[f64], vy: &[f64], omega: &[f64]) {
     let k = records.len();
     let (x, y, vx, vy, om) = (&x[..k], &y[..k], &vx[..k], &vy[..k], &omega[..k]);
@@ -1104,13 +1105,6 @@ impl<'a> ParticlePiece<'a> {
         for (q, r) in kin[self.base..self.base + k].iter().enumerate() {
             r.store(x[q], y[q], vx[q], vy[q], om[q], rad[q]);
         }
-    }
-
-    /// [`ParticlePiece::store_kinematics`] without the radii, for a step of a region whose
-    /// records were fully stored at its start (radii do not change within a region).
-    pub fn store_motion(&self, kin: &[Kinematics]) {
-        let k = self.len();
-        store_motion(&kin[self.base..self.base + k], &self.x[..k], &self.y[..k], &self.vx[..k], &self.vy[..k], &self.omega[..k]);
     }
 
     /// Zero this piece's forces and torques (before a pair pass adds onto them).

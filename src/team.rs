@@ -435,9 +435,9 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
 /// Pieces of at least this many particles close each step's particles in its pair pass, as
 /// soon as their pairs are done (while their forces and records are in cache), instead of in a
 /// pass of their own; the bits are the same. Measured on the development machine (2 MiB L2 per
-/// core), speed with it over speed without, 1 thread, tiled sheared scenes: 0.92-0.96 at 8000
-/// particles, 1.09-1.11 at 32000, 1.14-1.22 at 512000 (2 threads at 8000: 0.87-0.92). A piece
-/// of 16000 particles has about 4 MiB of per-step data, twice the L2.
+/// core), speed with it over speed without, 1 thread, tiled sheared scenes (`examples`-style
+/// A/B runs in turns, best of 4-6): 0.97-0.98 at 8000 particles, 1.09-1.11 at 32000, 1.18-1.23
+/// at 512000. A piece of 16000 particles has about 4 MiB of per-step data, twice the L2.
 pub const CLOSE_IN_SWEEP_FROM: usize = 16_000;
 
 /// Pairs of a pair pass between two looks at which particles it has completed.
