@@ -987,7 +987,11 @@ pub fn store_motion(records: &[Kinematics], x: &[f64], y: &[f64], vx: &[f64], vy
     let from = unsafe { lanes::store_motion(records, x, y, vx, vy, om) };
     for q in from..k {
         let r = &records[q];
-        (r.x.set(x[q]), r.y.set(y[q]), r.vx.set(vx[q]), r.vy.set(vy[q]), r.omega.set(om[q]));
+        r.x.set(x[q]);
+        r.y.set(y[q]);
+        r.vx.set(vx[q]);
+        r.vy.set(vy[q]);
+        r.omega.set(om[q]);
     }
 }
 
