@@ -377,8 +377,8 @@ fn cell_key(x: f64, y: f64, b: &LeesEdwards, ncx: usize, ncy: usize) -> u32 {
 /// Row-major cells: as the pair pass walks a row's particles to the right, their partners in
 /// the row above (which the sort puts one row further on in memory) also run forward, so both
 /// of the pass's streams through the records ascend. Serpentine order (odd rows right to
-/// left, consecutive cells adjacent) made the upper stream descend; it ran 12-30 % slower at
-/// 32000-512000 disks (1 and 2 threads) and the same at 8000.
+/// left, consecutive cells adjacent) made the upper stream descend: row-major runs 1.10-1.13x
+/// as fast at 32000 disks and 1.16-1.29x at 512000 (1 and 2 threads), the same at 8000.
 fn cell_index(row: usize, column: usize, ncx: usize) -> usize {
     row * ncx + column
 }
