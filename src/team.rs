@@ -251,7 +251,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         };
         let pieces = piece.base..piece.base + piece.len();
         let sweep_close = piece.len() >= close_in_sweep_from;
-        let (interior, halo) = piece_runs(halo_start, piece.base, piece.len());
+        let (interior, halo) = if sweep_close { piece_runs(halo_start, piece.base, piece.len()) } else { Default::default() };
         let mut scratch = forces::Block::new();
         // this thread's contact candidates, with the positions and offset they were chosen at
         let mut offset_s = contact_offset;
