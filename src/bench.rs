@@ -162,18 +162,55 @@ impl Tally {
 /// Two engine runs of `steps` steps each (`a` on the pool's threads, `b` on one, say), taking
 /// turns of [`TURN_STEPS`]: each turn of one sits next to a turn of the other, so a drift of
 /// the machine's speed over the minutes falls on both alike and their ratio is fair. After
-/// each pair of turns, [`machine_speedup`] on `threads` threads; returns its mean too.
-pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, threads: usize) -> Result<(EngineRun, EngineRun, f64)> {
+/// each pair of turns, [`machine_speedup`] and [`copies_speedup`] (on copies of `b`) on
+/// `threads` threads; returns their means too.
+pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, threads: usize) -> Result<(EngineRun, EngineRun, f64, f64)> {
     let (mut ta, mut tb) = (Tally::new(a, steps), Tally::new(b, steps));
-    let (mut done, mut probes) = (0, Vec::new());
+    let (mut done, mut probes, mut copies) = (0, Vec::new(), Vec::new());
     while done < steps {
         let turn = TURN_STEPS.min(steps - done);
         ta.run(a, turn)?;
         tb.run(b, turn)?;
         probes.push(machine_speedup(threads));
+        copies.push(copies_speedup(b, threads, COPY_STEPS)?);
         done += turn;
     }
-    Ok((ta.finish(a), tb.finish(b), probes.iter().sum::<f64>() / probes.len().max(1) as f64))
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    Ok((ta.finish(a), tb.finish(b), mean(&probes), mean(&copies)))
+}
+
+/// Steps of each run of [`copies_speedup`]: a tenth of a turn, so that its two alternations
+/// (one copy alone, then `threads` at once, twice) add about a sixth to a threaded race's time.
+pub const COPY_STEPS: u64 = TURN_STEPS / 10;
+
+/// What `threads` threads give over one on this very scene when they share nothing: `threads`
+/// independent one-thread copies of `sim` run `steps` steps at once, one thread each, against
+/// one copy alone: threads x t(1) / t(threads), each time the least of two, taken alternately
+/// (as [`machine_speedup`]). This is the ceiling of the engine's thread speed-up on this
+/// machine now (the same work and data per core, no barriers, no halo); the engine's own
+/// speed-up falls short of it by what its synchronisation and shared data cost.
+pub fn copies_speedup(sim: &Simulation, threads: usize, steps: u64) -> Result<f64> {
+    let copy = || {
+        let mut c = sim.clone();
+        c.execution = Execution::Serial;
+        c
+    };
+    let (mut one, mut many) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..2 {
+        let mut alone = copy();
+        let t = Instant::now();
+        alone.run(steps)?;
+        one = one.min(t.elapsed().as_secs_f64());
+        let mut copies: Vec<Simulation> = (0..threads).map(|_| copy()).collect();
+        let t = Instant::now();
+        let runs: Vec<Result<()>> = std::thread::scope(|s| {
+            let handles: Vec<_> = copies.iter_mut().map(|c| s.spawn(move || c.run(steps))).collect();
+            handles.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
+        });
+        many = many.min(t.elapsed().as_secs_f64());
+        runs.into_iter().collect::<Result<Vec<()>>>()?;
+    }
+    Ok(threads as f64 * one / many)
 }
 
 /// Rounds of the probe's arithmetic: a few ms on one core of the development machine.
@@ -325,6 +362,9 @@ pub struct Race {
     /// [`machine_speedup`] after each pair of turns, averaged: what the machine itself gave
     /// `threads` threads over one meanwhile.
     pub machine_thread_speedup: Option<f64>,
+    /// [`copies_speedup`] after each pair of turns, averaged: what `threads` independent
+    /// copies of this scene gave over one meanwhile (the ceiling of `thread_speedup`).
+    pub copies_thread_speedup: Option<f64>,
     pub prepare_s: f64,
 }
 
@@ -349,12 +389,13 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
     let (e, single) = if threads > 1 {
         let mut one = sim.clone();
         one.execution = Execution::Serial;
-        let (e, single, machine) = run_engines_in_turns(&mut sim, &mut one, req.steps, threads)?;
-        (e, Some((single, machine)))
+        let (e, single, machine, copies) = run_engines_in_turns(&mut sim, &mut one, req.steps, threads)?;
+        (e, Some((single, (machine, copies))))
     } else {
         (run_engine(&mut sim, req.steps)?, None)
     };
-    let (single, machine) = single.unzip();
+    let (single, probes) = single.unzip();
+    let (machine, copies) = probes.unzip();
     let best = lammps.iter().map(|l| l.atom_steps_per_s).fold(f64::NAN, f64::max);
     let get = |r: usize, f: fn(&LammpsRun) -> f64| lammps.iter().find(|l| l.ranks == r).map(f);
     Ok(Race {
@@ -378,6 +419,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         thread_speedup: single.as_ref().map(|s| e.atom_steps_per_s / s.atom_steps_per_s),
         engine_1thread_state_hash: single.map(|s| s.state_hash),
         machine_thread_speedup: machine,
+        copies_thread_speedup: copies,
         prepare_s,
     })
 }

@@ -94,6 +94,8 @@ fn threaded_race_also_runs_one_thread_in_turns_and_both_end_in_the_same_state() 
     assert!(two > 0.0 && one > 0.0);
     let machine = v["machine_thread_speedup"].as_f64().unwrap();
     assert!(machine.is_finite() && machine > 0.0, "machine probe {machine}");
+    let copies = v["copies_thread_speedup"].as_f64().unwrap();
+    assert!(copies.is_finite() && copies > 0.0, "copies probe {copies}");
     // the printed speed-up is the ratio of the two printed speeds (round-off only)
     assert!((v["thread_speedup"].as_f64().unwrap() - two / one).abs() <= 1e-12 * two / one);
 }

@@ -108,6 +108,9 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
         if let Some(m) = r.machine_thread_speedup {
             println!("the machine's own {} threads over 1 on independent arithmetic, probed after each pair of turns: {m:.2}", r.threads);
         }
+        if let Some(c) = r.copies_thread_speedup {
+            println!("{} independent 1-thread copies of this scene at once over 1 copy alone, probed after each pair of turns: {c:.2}", r.threads);
+        }
     }
     for (label, s, sig) in [
         ("LAMMPS 1 rank", r.lammps_1rank_atom_steps_per_s, r.lammps_1rank_sigma_mean),
