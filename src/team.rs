@@ -2,19 +2,28 @@
 //!
 //! A region runs on the calling thread and `threads - 1` scoped helpers. Each thread owns one
 //! fixed range of the particles and one of the pairs for the whole region (so its data stays
-//! in its core's cache), and a step is two passes separated by spin barriers:
+//! in its core's cache), and a step is two passes, with one spin barrier a step:
 //!
-//! 1. the pair pass over its contact candidates ([`forces::pair_piece`]), after choosing them
-//!    again when the particles have moved enough ([`forces::contact_candidates`]);
-//! 2. its halo particles' slot sums, the closing half kick of the step and, in the same loop
-//!    over its particles, the opening of the next step: half kick and drift, their
+//! 1. after the barrier, the pair pass over its contact candidates ([`forces::pair_piece`]),
+//!    after choosing them again when the particles have moved enough
+//!    ([`forces::contact_candidates`]);
+//! 2. once the threads below it have finished their pair pass ([`PassSignals`]; thread 0 does
+//!    not wait), its halo particles' slot sums, the closing half kick of the step and, in the
+//!    same loop over its particles, the opening of the next step: half kick and drift, their
 //!    [`Kinematics`] records, and the largest displacements since the list build and since
 //!    the candidates were chosen ([`integrator::close_piece`]).
+//!
+//! A pair belongs to the piece of its i and has j > i, so only lower pieces write a piece's
+//! halo slots and read its halo records: a thread need not wait for the pieces above it
+//! before its close. The maxima and finite flags that the barrier publishes come in two sets
+//! used in turn, so a thread that runs ahead into its close does not overwrite what a slower
+//! one is still reading. With a top wall, whose force sums every thread's cross pairs, a full
+//! barrier follows the pair pass.
 //!
 //! A piece of at least [`CLOSE_IN_SWEEP_FROM`] particles (more than a core's L2 holds) does
 //! pass 2 for its interior particles inside pass 1: the pairs run in order of i and always have
 //! j > i, so a particle before the next pair's i has all its forces, and is closed and opened
-//! while its data is still in cache; its halo particles follow the barrier. Other threads
+//! while its data is still in cache; its halo particles follow the pass signals. Other threads
 //! read only halo records, so moving an interior particle early is not visible to them.
 //!
 //! Every pair and particle is computed by the same arithmetic whoever owns it, so the result
@@ -123,6 +132,52 @@ impl Drop for PoisonOnPanic<'_> {
     }
 }
 
+/// Each thread's count of pair passes finished in the region, one cache line each. A pair
+/// belongs to the piece of its i and has j > i, so the halo slots of a piece are written by the
+/// pair passes of the pieces below it and of its own: a thread gathers (and closes, which
+/// rewrites the halo records the lower pieces read) once the threads below it have finished
+/// their pass, and thread 0 goes straight on to its close. The barrier at the top of a step
+/// still joins everyone (the next pass rewrites the slots; the rebuild decision needs every
+/// thread's maxima).
+struct PassSignals {
+    finished: Vec<PaddedCount>,
+}
+
+#[repr(align(128))]
+#[derive(Default)]
+struct PaddedCount(AtomicUsize);
+
+impl PassSignals {
+    fn new(threads: usize) -> Self {
+        PassSignals { finished: (0..threads).map(|_| PaddedCount::default()).collect() }
+    }
+
+    /// Thread `k` has finished its `passes`-th pair pass; its slot writes are visible to a
+    /// thread that sees this.
+    fn publish(&self, k: usize, passes: usize) {
+        self.finished[k].0.store(passes, Ordering::Release);
+    }
+
+    /// Wait until every thread below `k` has finished `passes` pair passes (panics, as the
+    /// barrier does, if a thread of the region has panicked).
+    fn wait_below(&self, k: usize, passes: usize, barrier: &SpinBarrier) {
+        for lower in &self.finished[..k] {
+            let mut spins = 0u32;
+            while lower.0.load(Ordering::Acquire) < passes {
+                if barrier.poisoned.load(Ordering::Relaxed) {
+                    panic!("another thread of the parallel region panicked");
+                }
+                if spins < 20_000 {
+                    std::hint::spin_loop();
+                    spins += 1;
+                } else {
+                    std::thread::yield_now();
+                }
+            }
+        }
+    }
+}
+
 /// Reference positions (a piece's) and the box offset they were taken at.
 type Reference<'a> = Option<(&'a [f64], &'a [f64], f64)>;
 
@@ -212,9 +267,13 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     }
 
     let barrier = SpinBarrier::new(threads);
-    let max_u2: Vec<SharedF64> = (0..threads).map(|_| SharedF64::default()).collect();
-    let max_s2: Vec<SharedF64> = (0..threads).map(|_| SharedF64::default()).collect();
-    let finite: Vec<AtomicBool> = (0..threads).map(|_| AtomicBool::new(true)).collect();
+    let signals = PassSignals::new(threads);
+    // each thread's displacement maxima and finite flag, in two sets used in turn, step by
+    // step: a thread may write the next step's while a slower one still reads this step's
+    // (between the barrier at the top of a step and its decision), never two steps ahead
+    let shared = || (0..threads).map(|_| SharedF64::default()).collect::<Vec<_>>();
+    let (max_u2, max_s2) = ([shared(), shared()], [shared(), shared()]);
+    let finite: [Vec<AtomicBool>; 2] = std::array::from_fn(|_| (0..threads).map(|_| AtomicBool::new(true)).collect());
 
     type Pairs<'a> = (std::ops::Range<usize>, &'a mut [[f64; 2]], &'a mut [PairOutput], &'a [[u32; 2]]);
     type Contact<'a> = (CandidatePairs, &'a mut [f64], &'a mut [f64]);
@@ -259,6 +318,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         let mut b = start_box.clone();
         let mut done = 0;
         // the current step's boxes and its opening's displacements
+        // this thread's pair passes so far in the region
+        let mut passes = 0;
         let (mut boxes, mut moved) = if resume_mid {
             // pass 1 was done before the list was rebuilt (particles sorted, wrapped): refresh
             // the records
@@ -275,17 +336,23 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         };
         // the forces are zeroed by the close of the step before (not at the region's start)
         let mut forces_zeroed = false;
+        // the set of maxima and flags this step's barrier publishes
+        let mut turn = 0;
         let region = loop {
+            let (max_u2, max_s2, this_turn) = (&max_u2[turn], &max_s2[turn], turn);
             if let Some(m) = moved {
                 max_u2[k].set(m.list);
                 max_s2[k].set(m.candidates);
             }
             barrier.wait();
+            // the closes of this step publish into the other set
+            turn ^= 1;
+            let finite_now = &finite[this_turn];
             let (forces_box, next_box) = &boxes;
             let mut choose_candidates = true;
             if moved.is_some() {
                 // every thread decides alike, from the shared flags and maxima
-                if finite.iter().any(|f| !f.load(Ordering::Relaxed)) {
+                if finite_now.iter().any(|f| !f.load(Ordering::Relaxed)) {
                     // the last step left a non-finite velocity (this step's opening is done)
                     break Region { steps: done, exit: Exit::NonFinite, boundary: b };
                 }
@@ -348,7 +415,9 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                     }
                     start = end;
                 }
-                barrier.wait();
+                passes += 1;
+                signals.publish(k, passes);
+                signals.wait_below(k, passes, &barrier);
                 piece.gather_halo(halo_start, slots);
                 for run in &halo {
                     closed = close(&mut piece, run.clone(), closed);
@@ -356,7 +425,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 done += 1;
                 b = next_box.clone();
                 boxes = upcoming;
-                finite[k].store(closed.0, Ordering::Relaxed);
+                finite[turn][k].store(closed.0, Ordering::Relaxed);
                 moved = Some(closed.1);
                 forces_zeroed = true;
                 continue;
@@ -364,7 +433,14 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             let mut acc = piece.accumulator(slots);
             acc.wall = tap;
             forces::pair_piece(&ctx, kin, &pairs, candidate_springs, &mut acc, record);
-            barrier.wait();
+            passes += 1;
+            if top.is_some() {
+                // the wall's force sums every thread's cross pairs
+                barrier.wait();
+            } else {
+                signals.publish(k, passes);
+                signals.wait_below(k, passes, &barrier);
+            }
             piece.gather_halo(halo_start, slots);
             if let (Some(top), Some(cross)) = (top.as_mut(), &cross) {
                 top.wall_force = cross.wall_force();
@@ -380,9 +456,9 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                     movers.iter().for_each(|&q| piece.vx[q] = top.velocity);
                 }
                 let (ok, _) = integrator::close_piece(&mut piece, dt, None, kin);
-                finite[k].store(ok, Ordering::Relaxed);
+                finite[turn][k].store(ok, Ordering::Relaxed);
                 barrier.wait();
-                let exit = if finite.iter().all(|f| f.load(Ordering::Relaxed)) { Exit::Done } else { Exit::NonFinite };
+                let exit = if finite[turn].iter().all(|f| f.load(Ordering::Relaxed)) { Exit::Done } else { Exit::NonFinite };
                 break Region { steps: done, exit, boundary: b };
             }
             // close this step and open the next in one pass
@@ -391,7 +467,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 open_wall(&mut piece, top, &mut boxes);
             }
             let (ok, next_moved) = integrator::close_piece(&mut piece, dt, Some(&opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o)))), kin);
-            finite[k].store(ok, Ordering::Relaxed);
+            finite[turn][k].store(ok, Ordering::Relaxed);
             moved = next_moved;
             forces_zeroed = true;
         };
@@ -512,6 +588,31 @@ mod tests {
                         counters[k].store(round, Ordering::Relaxed);
                         barrier.wait();
                         assert!(counters.iter().all(|c| c.load(Ordering::Relaxed) >= round));
+                        barrier.wait();
+                    }
+                });
+            }
+        });
+    }
+
+    #[test]
+    fn a_thread_sees_the_work_of_the_threads_below_it_after_their_signal() {
+        // each round every thread writes its cell, signals, waits for the threads below it and
+        // checks their cells; the barrier ends the round as the top of a step does
+        let threads = 3;
+        let (barrier, signals) = (SpinBarrier::new(threads), PassSignals::new(threads));
+        let cells: Vec<AtomicU64> = (0..threads).map(|_| AtomicU64::new(0)).collect();
+        std::thread::scope(|s| {
+            for k in 0..threads {
+                let (barrier, signals, cells) = (&barrier, &signals, &cells);
+                s.spawn(move || {
+                    // a failed check releases the others (a test failure, not a hang)
+                    let _guard = PoisonOnPanic(barrier);
+                    for round in 1..=2000usize {
+                        cells[k].store(round as u64, Ordering::Relaxed);
+                        signals.publish(k, round);
+                        signals.wait_below(k, round, barrier);
+                        assert!(cells[..k].iter().all(|c| c.load(Ordering::Relaxed) >= round as u64), "thread {k}, round {round}");
                         barrier.wait();
                     }
                 });
