@@ -87,7 +87,7 @@ impl SpinBarrier {
 
     /// Wait until all parties have called `wait`; writes before it are visible after it.
     pub fn wait(&self) {
-        self.wait_spinning(20_000);
+        self.wait_spinning(SPIN_LIMIT);
     }
 
     /// As [`SpinBarrier::wait`], yielding the core from the start: for the wait until newly
@@ -106,8 +106,14 @@ impl SpinBarrier {
             self.generation.fetch_add(1, Ordering::Release);
             return;
         }
+        self.spin_until(spin_limit, || self.generation.load(Ordering::Acquire) != generation);
+    }
+
+    /// Spin (`spin_limit` times, then yield) until `done`; panics if a thread of the region
+    /// has panicked.
+    fn spin_until(&self, spin_limit: u32, done: impl Fn() -> bool) {
         let mut spins = 0u32;
-        while self.generation.load(Ordering::Acquire) == generation {
+        while !done() {
             if self.poisoned.load(Ordering::Relaxed) {
                 panic!("another thread of the parallel region panicked");
             }
@@ -120,6 +126,9 @@ impl SpinBarrier {
         }
     }
 }
+
+/// Spins of a wait before it yields the core (an oversubscribed machine still progresses).
+const SPIN_LIMIT: u32 = 20_000;
 
 /// Poisons the barrier when its thread unwinds.
 struct PoisonOnPanic<'a>(&'a SpinBarrier);
@@ -162,18 +171,7 @@ impl PassSignals {
     /// barrier does, if a thread of the region has panicked).
     fn wait_below(&self, k: usize, passes: usize, barrier: &SpinBarrier) {
         for lower in &self.finished[..k] {
-            let mut spins = 0u32;
-            while lower.0.load(Ordering::Acquire) < passes {
-                if barrier.poisoned.load(Ordering::Relaxed) {
-                    panic!("another thread of the parallel region panicked");
-                }
-                if spins < 20_000 {
-                    std::hint::spin_loop();
-                    spins += 1;
-                } else {
-                    std::thread::yield_now();
-                }
-            }
+            barrier.spin_until(SPIN_LIMIT, || lower.0.load(Ordering::Acquire) >= passes);
         }
     }
 }
@@ -317,9 +315,9 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         let piece_reference = reference_xy.map(|(x0, y0, offset0)| (&x0[pieces.clone()], &y0[pieces.clone()], offset0));
         let mut b = start_box.clone();
         let mut done = 0;
-        // the current step's boxes and its opening's displacements
         // this thread's pair passes so far in the region
         let mut passes = 0;
+        // the current step's boxes and its opening's displacements
         let (mut boxes, mut moved) = if resume_mid {
             // pass 1 was done before the list was rebuilt (particles sorted, wrapped): refresh
             // the records
