@@ -8,7 +8,7 @@
 //! ([`crate::team`]) thread t owns the particles [a_t, a_t+1) and the pairs whose i lies
 //! there; a particle that is the j of another thread's pair (a "halo" particle, along the
 //! piece boundaries) gets each of its contributions in its own slot instead, and its owner
-//! sums them in pair order after a barrier. So the result is bit-identical for any thread
+//! sums them in pair order once those threads have finished their pass. So the result is bit-identical for any thread
 //! count, with no reduction whose order depends on scheduling.
 //!
 //! Non-touching pairs add +0 or -0, which leaves a running sum that starts at +0 unchanged
@@ -78,8 +78,8 @@ pub const MIN_PARTICLES_PER_THREAD: usize = 2000;
 pub const MIN_PARALLEL_WORK: u64 = 100_000;
 
 /// An f64 that several threads may write and read in a parallel region (each slot by one
-/// writer between two barriers). Relaxed atomic loads and stores are plain moves on x86 and
-/// ARM; the barriers order them.
+/// writer between two synchronisations of the team). Relaxed atomic loads and stores are plain
+/// moves on x86 and ARM; the team's barrier and pass signals (release and acquire) order them.
 #[derive(Debug, Default)]
 #[repr(transparent)]
 pub struct SharedF64(AtomicU64);
@@ -117,8 +117,8 @@ pub struct Kinematics {
 impl Kinematics {
     /// x, y, vx, vy in one load (a 256-bit vector where the target has one). The record must
     /// not be written concurrently: in a parallel region its owner writes it only in the pass
-    /// over its particles (the step's opening), which a barrier separates from the pair pass
-    /// that reads it, or, for a particle no other thread reads, in its own pair pass after its
+    /// over its particles (the step's opening), which the team's barrier and pass signals
+    /// separate from the pair passes that read it, or, for a particle no other thread reads, in its own pair pass after its
     /// last pair ([`crate::team`]).
     #[inline(always)]
     pub fn position_velocity(&self) -> [f64; 4] {
@@ -872,7 +872,8 @@ mod lanes {
         let grouped = k / WIDTH * WIDTH;
         for q in (0..grouped).step_by(WIDTH) {
             // SAFETY (caller): no other thread reads or writes these records now (they are
-            // written only in the pass over their owner's particles, between barriers)
+            // written only in the pass over their owner's particles, between the team's
+            // synchronisations)
             let load = |a: &[f64]| _mm256_loadu_pd(a[q..q + WIDTH].as_ptr());
             let rows = transpose([load(x), load(y), load(vx), load(vy)]);
             for (l, row) in rows.into_iter().enumerate() {
