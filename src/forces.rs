@@ -8,8 +8,8 @@
 //! ([`crate::team`]) thread t owns the particles [a_t, a_t+1) and the pairs whose i lies
 //! there; a particle that is the j of another thread's pair (a "halo" particle, along the
 //! piece boundaries) gets each of its contributions in its own slot instead, and its owner
-//! sums them in pair order once those threads have finished their pass. So the result is bit-identical for any thread
-//! count, with no reduction whose order depends on scheduling.
+//! sums them in pair order once those threads have finished their pass. So the result is
+//! bit-identical for any thread count, with no reduction whose order depends on scheduling.
 //!
 //! Non-touching pairs add +0 or -0, which leaves a running sum that starts at +0 unchanged
 //! (such a sum is never -0), so adding them costs no bit; they are added anyway (no
@@ -118,8 +118,8 @@ impl Kinematics {
     /// x, y, vx, vy in one load (a 256-bit vector where the target has one). The record must
     /// not be written concurrently: in a parallel region its owner writes it only in the pass
     /// over its particles (the step's opening), which the team's barrier and pass signals
-    /// separate from the pair passes that read it, or, for a particle no other thread reads, in its own pair pass after its
-    /// last pair ([`crate::team`]).
+    /// separate from the pair passes that read it, or, for a particle no other thread reads,
+    /// in its own pair pass after its last pair ([`crate::team`]).
     #[inline(always)]
     pub fn position_velocity(&self) -> [f64; 4] {
         // SAFETY: the four fields are consecutive f64-sized atomics at the start of a

@@ -161,15 +161,11 @@ impl PassSignals {
         PassSignals { finished: (0..threads).map(|_| PaddedCount::default()).collect() }
     }
 
-    /// Thread `k` has finished its `passes`-th pair pass; its slot writes are visible to a
-    /// thread that sees this.
-    fn publish(&self, k: usize, passes: usize) {
+    /// Thread `k` has finished its `passes`-th pair pass (its slot writes are then visible to
+    /// the threads above it): publish it, then wait until every thread below `k` has finished
+    /// as many (panics, as the barrier does, if a thread of the region has panicked).
+    fn pass_finished(&self, k: usize, passes: usize, barrier: &SpinBarrier) {
         self.finished[k].0.store(passes, Ordering::Release);
-    }
-
-    /// Wait until every thread below `k` has finished `passes` pair passes (panics, as the
-    /// barrier does, if a thread of the region has panicked).
-    fn wait_below(&self, k: usize, passes: usize, barrier: &SpinBarrier) {
         for lower in &self.finished[..k] {
             barrier.spin_until(SPIN_LIMIT, || lower.0.load(Ordering::Acquire) >= passes);
         }
@@ -270,8 +266,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     // step: a thread may write the next step's while a slower one still reads this step's
     // (between the barrier at the top of a step and its decision), never two steps ahead
     let shared = || (0..threads).map(|_| SharedF64::default()).collect::<Vec<_>>();
-    let (max_u2, max_s2) = ([shared(), shared()], [shared(), shared()]);
-    let finite: [Vec<AtomicBool>; 2] = std::array::from_fn(|_| (0..threads).map(|_| AtomicBool::new(true)).collect());
+    let flags = || (0..threads).map(|_| AtomicBool::new(true)).collect::<Vec<_>>();
+    let (max_u2, max_s2, finite) = ([shared(), shared()], [shared(), shared()], [flags(), flags()]);
 
     type Pairs<'a> = (std::ops::Range<usize>, &'a mut [[f64; 2]], &'a mut [PairOutput], &'a [[u32; 2]]);
     type Contact<'a> = (CandidatePairs, &'a mut [f64], &'a mut [f64]);
@@ -414,8 +410,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                     start = end;
                 }
                 passes += 1;
-                signals.publish(k, passes);
-                signals.wait_below(k, passes, &barrier);
+                signals.pass_finished(k, passes, &barrier);
                 piece.gather_halo(halo_start, slots);
                 for run in &halo {
                     closed = close(&mut piece, run.clone(), closed);
@@ -436,8 +431,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 // the wall's force sums every thread's cross pairs
                 barrier.wait();
             } else {
-                signals.publish(k, passes);
-                signals.wait_below(k, passes, &barrier);
+                signals.pass_finished(k, passes, &barrier);
             }
             piece.gather_halo(halo_start, slots);
             if let (Some(top), Some(cross)) = (top.as_mut(), &cross) {
@@ -595,7 +589,7 @@ mod tests {
 
     #[test]
     fn a_thread_sees_the_work_of_the_threads_below_it_after_their_signal() {
-        // each round every thread writes its cell, signals, waits for the threads below it and
+        // each round every thread writes its cell, signals and waits for the threads below it,
         // checks their cells; the barrier ends the round as the top of a step does
         let threads = 3;
         let (barrier, signals) = (SpinBarrier::new(threads), PassSignals::new(threads));
@@ -608,8 +602,7 @@ mod tests {
                     let _guard = PoisonOnPanic(barrier);
                     for round in 1..=2000usize {
                         cells[k].store(round as u64, Ordering::Relaxed);
-                        signals.publish(k, round);
-                        signals.wait_below(k, round, barrier);
+                        signals.pass_finished(k, round, barrier);
                         assert!(cells[..k].iter().all(|c| c.load(Ordering::Relaxed) >= round as u64), "thread {k}, round {round}");
                         barrier.wait();
                     }
