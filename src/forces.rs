@@ -574,7 +574,9 @@ impl Accumulator<'_> {
 /// empty with one thread). The others do not touch until then, so the kernel would give them
 /// zero force and a zero spring: their springs are zeroed here and their halo slots cleared,
 /// and the pair pass may leave them out without changing a bit. The caller has stored the
-/// previous candidates' springs back.
+/// previous candidates' springs back. The test runs a block at a time ([`near_bits`]), the
+/// copies follow its bits: per pair this was once a scalar loop that cost about as much as the
+/// kernel itself.
 #[allow(clippy::too_many_arguments)]
 pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<usize>, skin: f64, springs: &mut [[f64; 2]], code: &[[u32; 2]], acc: &mut Accumulator, out: &mut CandidatePairs) {
     let k = range.len();
@@ -582,34 +584,62 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
     let (li, lj, imx, imy) = (&c.i[range.clone()], &c.j[range.clone()], &c.image_x[range.clone()], &c.image_y[range]);
     let with_code = !code.is_empty();
     out.make_room(k, with_code);
-    // branch-free: each pair is written at the next free entry, which only a candidate keeps
-    // (a branch on the test would be mispredicted for about one pair in four)
+    // a block's test first (vectorised, no store), then its candidates copied by their bits: a
+    // branch per pair on the test would be mispredicted for about one pair in four
     let mut len = 0;
-    for q in 0..k {
-        let p = pair_input(c, kin, li[q], lj[q], imx[q], imy[q]);
-        let cut = p.radius_i + p.radius_j + skin;
-        let near = p.dx * p.dx + p.dy * p.dy < cut * cut;
-        (out.index[len], out.i[len], out.j[len]) = (q as u32, li[q], lj[q]);
-        (out.image_x[len], out.image_y[len]) = (image_code(imx[q]), image_code(imy[q]));
-        out.spring[len] = springs[q];
-        if with_code {
-            out.code[len] = code[q];
+    for start in (0..k).step_by(BLOCK) {
+        let end = k.min(start + BLOCK);
+        let near = near_bits(c, kin, &li[start..end], &lj[start..end], &imx[start..end], &imy[start..end], skin);
+        let mut chosen = near;
+        while chosen != 0 {
+            let q = start + chosen.trailing_zeros() as usize;
+            chosen &= chosen - 1;
+            (out.index[len], out.i[len], out.j[len]) = (q as u32, li[q], lj[q]);
+            (out.image_x[len], out.image_y[len]) = (image_code(imx[q]), image_code(imy[q]));
+            out.spring[len] = springs[q];
+            if with_code {
+                out.code[len] = code[q];
+            }
+            len += 1;
         }
-        springs[q] = if near { springs[q] } else { [0.0, 0.0] };
-        len += near as usize;
-    }
-    (out.len, out.coded) = (len, with_code);
-    if with_code {
-        // the halo slots of the pairs left out: the gaps in the candidates' indices
-        let mut next = out.index[..len].iter().peekable();
-        for (q, &t) in code[..k].iter().enumerate() {
-            if next.peek().is_some_and(|&&c| c as usize == q) {
-                next.next();
-            } else {
-                acc.clear_slots(t);
+        let mut left_out = !near & (u64::MAX >> (BLOCK - (end - start)));
+        while left_out != 0 {
+            let q = start + left_out.trailing_zeros() as usize;
+            left_out &= left_out - 1;
+            springs[q] = [0.0, 0.0];
+            if with_code {
+                acc.clear_slots(code[q]);
             }
         }
     }
+    (out.len, out.coded) = (len, with_code);
+}
+
+/// Bit u set when pair u of these (at most [`BLOCK`]) is closer than a_i + a_j + skin: the
+/// geometry of [`pair_input`], operation for operation (four pairs at a time on AVX2 builds).
+#[inline(always)]
+fn near_bits(c: &PairContext, kin: &[Kinematics], i: &[u32], j: &[u32], imx: &[f64], imy: &[f64], skin: f64) -> u64 {
+    let k = i.len().min(BLOCK);
+    let (i, j, imx, imy) = (&i[..k], &j[..k], &imx[..k], &imy[..k]);
+    let mut bits = 0;
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    let from = 0;
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    let from = {
+        let grouped = k / lanes::WIDTH * lanes::WIDTH;
+        for u in (0..grouped).step_by(lanes::WIDTH) {
+            // SAFETY: AVX2 is enabled for the whole build (cfg above); the group's indices are
+            // checked
+            bits |= (unsafe { lanes::near_group(c, kin, &i[u..], &j[u..], &imx[u..], &imy[u..], skin) } as u64) << u;
+        }
+        grouped
+    };
+    for u in from..k {
+        let p = pair_input(c, kin, i[u], j[u], imx[u], imy[u]);
+        let cut = p.radius_i + p.radius_j + skin;
+        bits |= ((p.dx * p.dx + p.dy * p.dy < cut * cut) as u64) << u;
+    }
+    bits
 }
 
 /// A listed image number as a candidate's code (exact: image numbers are small integers).
@@ -885,6 +915,52 @@ mod lanes {
         grouped
     }
 
+    /// Four pairs' geometry, lane by lane the operations of [`super::pair_input`].
+    struct Geometry {
+        dx: __m256d,
+        dy: __m256d,
+        dvx: __m256d,
+        dvy: __m256d,
+        wi: __m256d,
+        wj: __m256d,
+        rad_i: __m256d,
+        rad_j: __m256d,
+    }
+
+    /// The geometry of the four pairs (i[l], j[l]) with image numbers (imx[l], imy[l]):
+    /// (record_i - record_j) - shift, and the two spins and radii.
+    #[inline(always)]
+    unsafe fn geometry<T: ImageCode>(c: &PairContext, kin: &[Kinematics], i: &[u32], j: &[u32], imx: &[T], imy: &[T]) -> Geometry {
+        let (add, sub, mul) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b));
+        let splat = |v: f64| _mm256_set1_pd(v);
+        let ri_rec = [record(kin, i[0]), record(kin, i[1]), record(kin, i[2]), record(kin, i[3])];
+        let rj_rec = [record(kin, j[0]), record(kin, j[1]), record(kin, j[2]), record(kin, j[3])];
+        let [ddx, ddy, ddvx, ddvy] = transpose(std::array::from_fn(|l| sub(ri_rec[l].0, rj_rec[l].0)));
+        let (nx, ny) = (T::load4(imx), T::load4(imy));
+        let (wi, rad_i) = omega_radius(std::array::from_fn(|l| ri_rec[l].1));
+        let (wj, rad_j) = omega_radius(std::array::from_fn(|l| rj_rec[l].1));
+        Geometry {
+            dx: sub(ddx, add(mul(nx, splat(c.lx)), mul(ny, splat(c.offset)))),
+            dy: sub(ddy, mul(ny, splat(c.ly))),
+            dvx: sub(ddvx, mul(ny, splat(c.vjump))),
+            dvy: sub(ddvy, splat(0.0)),
+            wi,
+            wj,
+            rad_i,
+            rad_j,
+        }
+    }
+
+    /// The bits of the four pairs (i[l], j[l]) closer than a_i + a_j + skin, as
+    /// [`super::near_bits`] computes them.
+    #[inline(always)]
+    pub unsafe fn near_group(c: &PairContext, kin: &[Kinematics], i: &[u32], j: &[u32], imx: &[f64], imy: &[f64], skin: f64) -> i32 {
+        let g = geometry(c, kin, &i[..WIDTH], &j[..WIDTH], &imx[..WIDTH], &imy[..WIDTH]);
+        let rsq = _mm256_add_pd(_mm256_mul_pd(g.dx, g.dx), _mm256_mul_pd(g.dy, g.dy));
+        let cut = _mm256_add_pd(_mm256_add_pd(g.rad_i, g.rad_j), _mm256_set1_pd(skin));
+        _mm256_movemask_pd(_mm256_cmp_pd(rsq, _mm256_mul_pd(cut, cut), _CMP_LT_OQ))
+    }
+
     /// Steps 1 and 2 of [`super::frictional_block`] for the pairs [u, u + 4) of the block.
     #[inline(always)]
     pub unsafe fn sticking_group<const ADVANCE: bool, T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut Block, u: usize, pairs: &PairSet<T>, springs: &mut [[f64; 2]]) {
@@ -893,17 +969,7 @@ mod lanes {
         let springs = &mut springs[u..u + WIDTH];
         let (add, sub, mul, div) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b), |a, b| _mm256_div_pd(a, b));
         let splat = |v: f64| _mm256_set1_pd(v);
-        // geometry, as pair_input: (record_i - record_j) - shift
-        let ri_rec = [record(kin, i[0]), record(kin, i[1]), record(kin, i[2]), record(kin, i[3])];
-        let rj_rec = [record(kin, j[0]), record(kin, j[1]), record(kin, j[2]), record(kin, j[3])];
-        let [ddx, ddy, ddvx, ddvy] = transpose(std::array::from_fn(|l| sub(ri_rec[l].0, rj_rec[l].0)));
-        let (nx, ny) = (T::load4(imx), T::load4(imy));
-        let dx = sub(ddx, add(mul(nx, splat(c.lx)), mul(ny, splat(c.offset))));
-        let dy = sub(ddy, mul(ny, splat(c.ly)));
-        let dvx = sub(ddvx, mul(ny, splat(c.vjump)));
-        let dvy = sub(ddvy, splat(0.0));
-        let (wi, rad_i) = omega_radius(std::array::from_fn(|l| ri_rec[l].1));
-        let (wj, rad_j) = omega_radius(std::array::from_fn(|l| rj_rec[l].1));
+        let Geometry { dx, dy, dvx, dvy, wi, wj, rad_i, rad_j } = geometry(c, kin, i, j, imx, imy);
         // the springs (s0, s1) of the four pairs, de-interleaved
         let sp = springs.as_mut_ptr().cast::<f64>();
         let (l0, l1) = (_mm256_loadu_pd(sp), _mm256_loadu_pd(sp.add(4)));
