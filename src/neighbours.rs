@@ -208,7 +208,18 @@ struct Found {
     image_y: Vec<f64>,
 }
 
+/// The particles of one cell that a search meets: an index range (particles sorted by cell)
+/// or listed.
+enum Members<'a> {
+    Range(std::ops::Range<usize>),
+    Listed(&'a [u32]),
+}
+
 impl Found {
+    fn with_capacity(pairs: usize) -> Self {
+        Found { i: Vec::with_capacity(pairs), j: Vec::with_capacity(pairs), image_x: Vec::with_capacity(pairs), image_y: Vec::with_capacity(pairs) }
+    }
+
     /// List the pair (a, c) with displacement (dx, dy) to c's image `im` if it is within the
     /// list cutoff (only one image can be: each periodic side exceeds twice the cutoff).
     #[inline]
@@ -253,8 +264,10 @@ impl Cells<'_> {
     fn search(&self, p: &Particles, b: &LeesEdwards, particles: std::ops::Range<usize>, r_list: f64, skin: f64) -> Found {
         let (ncx, ncy, start) = (self.ncx, self.ncy, self.start);
         let wx = b.lx / ncx as f64;
-        let mut found = Found::default();
+        let pairs_per_particle = 4;
+        let mut found = Found::with_capacity(pairs_per_particle * particles.len());
         for a in particles {
+            let (xa, ya) = (p.x[a], p.y[a]);
             let cy = (self.keys[a] as usize / ncx) as isize;
             for dyc in -1isize..=1 {
                 let mut row = cy + dyc;
@@ -273,38 +286,56 @@ impl Cells<'_> {
                     row -= ncy as isize;
                     ny = 1.0;
                 }
-                let xc = p.x[a] - ny * b.offset;
+                let xc = xa - ny * b.offset;
                 let first = ((xc - r_list) / wx).floor() as isize;
                 let last = ((xc + r_list) / wx).floor() as isize;
-                // the column wrapped into the box and its image number, stepped along (one
-                // integer division per row, not per cell)
-                let (mut column, mut nx) = (first.rem_euclid(ncx as isize) as usize, first.div_euclid(ncx as isize) as i32);
+                // the column wrapped into the box and its image number, stepped along
+                let (mut column, mut nx) = wrap_column(first, ncx);
                 for _ in first..=last {
                     let c = cell_index(row as usize, column, ncx);
                     // the cell's image: its particles' images near a are shifted by this
                     let im = Image { nx, ny: ny as i32 };
-                    let (sx, sy) = b.shift(im);
                     column += 1;
                     if column == ncx {
                         (column, nx) = (0, nx + 1);
                     }
                     let (from, to) = (start[c] as usize, start[c + 1] as usize);
-                    let mut near = |m: usize| {
-                        let (dx, dy) = (p.x[a] - p.x[m] - sx, p.y[a] - p.y[m] - sy);
-                        found.push_if_within(p, skin, a, m, dx, dy, im);
-                    };
                     // a cell's particles in increasing index order: those above a are a suffix
-                    match self.members {
-                        None => (from.max(a + 1)..to).for_each(&mut near),
+                    // (with the particles sorted by cell, most cells before a's have none)
+                    let members = match self.members {
+                        None if to <= a + 1 => continue,
+                        None => Members::Range(from.max(a + 1)..to),
                         Some(members) => {
                             let cell = &members[from..to];
-                            cell[cell.partition_point(|&m| m as usize <= a)..].iter().for_each(|&m| near(m as usize));
+                            Members::Listed(&cell[cell.partition_point(|&m| m as usize <= a)..])
                         }
+                    };
+                    let (sx, sy) = b.shift(im);
+                    let mut near = |m: usize| {
+                        let (dx, dy) = (xa - p.x[m] - sx, ya - p.y[m] - sy);
+                        found.push_if_within(p, skin, a, m, dx, dy, im);
+                    };
+                    match members {
+                        Members::Range(r) => r.for_each(&mut near),
+                        Members::Listed(l) => l.iter().for_each(|&m| near(m as usize)),
                     }
                 }
             }
         }
         found
+    }
+}
+
+/// Column `c` wrapped into [0, ncx) and its image number: `c` Euclid-divided by `ncx`, without
+/// an integer division in the usual case (a search starts at most one box width outside).
+#[inline]
+fn wrap_column(c: isize, ncx: usize) -> (usize, i32) {
+    let n = ncx as isize;
+    match c {
+        c if (0..n).contains(&c) => (c as usize, 0),
+        c if (-n..0).contains(&c) => ((c + n) as usize, -1),
+        c if (n..2 * n).contains(&c) => ((c - n) as usize, 1),
+        c => (c.rem_euclid(n) as usize, c.div_euclid(n) as i32),
     }
 }
 
@@ -400,4 +431,19 @@ fn counting_sort(keys: &[u32], buckets: usize) -> (Vec<u32>, Vec<u32>) {
         fill[c as usize] += 1;
     }
     (start, order)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wrap_column;
+
+    #[test]
+    fn a_wrapped_column_is_the_euclidean_division() {
+        for ncx in [3usize, 4, 7, 61] {
+            let n = ncx as isize;
+            for c in -3 * n..3 * n {
+                assert_eq!(wrap_column(c, ncx), (c.rem_euclid(n) as usize, c.div_euclid(n) as i32), "column {c}, {ncx} columns");
+            }
+        }
+    }
 }
