@@ -107,7 +107,7 @@ impl PairList {
 
     /// [`PairList::rebuild`] with the pair search and the spring carry split over `threads`
     /// (of the rayon pool) by particle and pair ranges; the pieces are joined in order, so the
-    /// list is the same for any thread count.
+    /// list is the same for any thread count. With one thread it does not touch the pool.
     pub fn rebuild_on(&mut self, p: &mut Particles, b: &mut LeesEdwards, threads: usize) {
         let (old_i, old_j, old_spring) = (std::mem::take(&mut self.i), std::mem::take(&mut self.j), std::mem::take(&mut self.spring));
         b.wrap_all(&mut p.x, &mut p.y, &mut p.vx);
@@ -135,10 +135,12 @@ impl PairList {
             let cells = Cells { ncx, ncy, keys: &keys, start: &start, members };
             let (p, b, r_list, skin) = (&*p, &*b, self.r_list, self.skin);
             let piece = p.len().div_ceil(threads);
-            (0..threads)
-                .into_par_iter()
-                .map(|t| cells.search(p, b, t * piece..((t + 1) * piece).min(p.len()), r_list, skin))
-                .collect()
+            let search = |t: usize| cells.search(p, b, t * piece..((t + 1) * piece).min(p.len()), r_list, skin);
+            if threads == 1 {
+                vec![search(0)]
+            } else {
+                (0..threads).into_par_iter().map(search).collect()
+            }
         } else {
             vec![search_brute_force(p, b, self.skin)]
         };
@@ -153,7 +155,8 @@ impl PairList {
         });
         let old = SpringsByIndex::new(&old_i, &old_j, &old_spring, new_index.as_deref(), p.len());
         let (i, j) = (&self.i, &self.j);
-        self.spring = (0..i.len()).into_par_iter().with_min_len(i.len().div_ceil(threads).max(1)).map(|k| old.spring_of(i[k], j[k])).collect();
+        let carried = |k: usize| old.spring_of(i[k], j[k]);
+        self.spring = if threads == 1 { (0..i.len()).map(carried).collect() } else { (0..i.len()).into_par_iter().with_min_len(i.len().div_ceil(threads).max(1)).map(carried).collect() };
         self.build_incidence(p.len());
         self.x0 = p.x.clone();
         self.y0 = p.y.clone();
