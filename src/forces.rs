@@ -615,6 +615,28 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
     (out.len, out.coded) = (len, with_code);
 }
 
+/// On AVX2 builds, `$group` for u = 0, 4, 8, ... over the whole groups of four among the first
+/// `$k` pairs; the number of pairs done, the rest being for the generic code (0, and `$group`
+/// not compiled, on other builds).
+macro_rules! register_groups {
+    ($k:expr, |$u:ident| $group:expr) => {{
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+        let done = {
+            let _ = $k;
+            0
+        };
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+        let done = {
+            let grouped = $k / lanes::WIDTH * lanes::WIDTH;
+            for $u in (0..grouped).step_by(lanes::WIDTH) {
+                $group;
+            }
+            grouped
+        };
+        done
+    }};
+}
+
 /// Bit u set when pair u of these (at most [`BLOCK`]) is closer than a_i + a_j + skin: the
 /// geometry of [`pair_input`], operation for operation (four pairs at a time on AVX2 builds).
 #[inline(always)]
@@ -622,18 +644,8 @@ fn near_bits(c: &PairContext, kin: &[Kinematics], i: &[u32], j: &[u32], imx: &[f
     let k = i.len().min(BLOCK);
     let (i, j, imx, imy) = (&i[..k], &j[..k], &imx[..k], &imy[..k]);
     let mut bits = 0;
-    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
-    let from = 0;
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-    let from = {
-        let grouped = k / lanes::WIDTH * lanes::WIDTH;
-        for u in (0..grouped).step_by(lanes::WIDTH) {
-            // SAFETY: AVX2 is enabled for the whole build (cfg above); the group's indices are
-            // checked
-            bits |= (unsafe { lanes::near_group(c, kin, &i[u..], &j[u..], &imx[u..], &imy[u..], skin) } as u64) << u;
-        }
-        grouped
-    };
+    // SAFETY: AVX2 builds only; the group's indices are checked
+    let from = register_groups!(k, |u| bits |= (unsafe { lanes::near_group(c, kin, &i[u..], &j[u..], &imx[u..], &imy[u..], skin) } as u64) << u);
     for u in from..k {
         let p = pair_input(c, kin, i[u], j[u], imx[u], imy[u]);
         let cut = p.radius_i + p.radius_j + skin;
@@ -747,25 +759,15 @@ fn frictional_block<T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut B
     let k = pairs.len().min(BLOCK);
     let (i, j, imx, imy, springs) = (&pairs.i[..k], &pairs.j[..k], &pairs.image_x[..k], &pairs.image_y[..k], &mut springs[..k]);
     (b.touching_bits, b.check_bits) = (0, 0);
-    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
-    let from = 0;
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-    let from = {
-        // groups of four pairs in 256-bit registers, the rest below
-        let grouped = k / lanes::WIDTH * lanes::WIDTH;
-        for u in (0..grouped).step_by(lanes::WIDTH) {
-            // SAFETY: AVX2 is enabled for the whole build (cfg above); the group's indices
-            // are checked
-            unsafe {
-                if c.advance_history {
-                    lanes::sticking_group::<true, T>(c, kin, b, u, pairs, springs)
-                } else {
-                    lanes::sticking_group::<false, T>(c, kin, b, u, pairs, springs)
-                }
-            }
+    // groups of four pairs in 256-bit registers, the rest below
+    // SAFETY: AVX2 builds only; the group's indices are checked
+    let from = register_groups!(k, |u| unsafe {
+        if c.advance_history {
+            lanes::sticking_group::<true, T>(c, kin, b, u, pairs, springs)
+        } else {
+            lanes::sticking_group::<false, T>(c, kin, b, u, pairs, springs)
         }
-        grouped
-    };
+    });
     // 1: geometry of every pair into the block; no store address depends on a loaded value, so
     // the (cache-missing) loads of many pairs are in flight together
     for u in from..k {
