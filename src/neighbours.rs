@@ -12,7 +12,6 @@
 
 use crate::boundary::{Image, LeesEdwards};
 use crate::state::Particles;
-use rayon::prelude::*;
 
 /// The Verlet pair list with the per-pair contact history and the per-particle incidence.
 #[derive(Clone, Debug, Default)]
@@ -100,22 +99,16 @@ impl PairList {
         rebuild_due(max_u2, dgamma, self.r_list, self.skin)
     }
 
-    /// Wrap particles into the box, then build the list and carry the springs over.
+    /// Wrap particles into the box, then build the list and carry the springs over, on the
+    /// calling thread (splitting the search over the rayon pool was slower on every size
+    /// measured, README "Speed").
     pub fn rebuild(&mut self, p: &mut Particles, b: &mut LeesEdwards) {
-        self.rebuild_on(p, b, 1);
-    }
-
-    /// [`PairList::rebuild`] with the pair search and the spring carry split over `threads`
-    /// (of the rayon pool) by particle and pair ranges; the pieces are joined in order, so the
-    /// list is the same for any thread count. With one thread it does not touch the pool.
-    pub fn rebuild_on(&mut self, p: &mut Particles, b: &mut LeesEdwards, threads: usize) {
         let (old_i, old_j, old_spring) = (std::mem::take(&mut self.i), std::mem::take(&mut self.j), std::mem::take(&mut self.spring));
         b.wrap_all(&mut p.x, &mut p.y, &mut p.vx);
         b.wrap_offset();
         self.r_list = 2.0 * p.max_radius() + self.skin;
         let ncx = (b.lx / self.r_list).floor() as usize;
         let ncy = (b.ly / self.r_list).floor() as usize;
-        let threads = threads.clamp(1, p.len().max(1));
         let mut order = None;
         let found = if ncx >= 3 && ncy >= 3 {
             let mut keys: Vec<u32> = (0..p.len()).map(|k| cell_key(p.x[k], p.y[k], b, ncx, ncy)).collect();
@@ -133,18 +126,11 @@ impl PairList {
                 Some(&by_cell[..])
             };
             let cells = Cells { ncx, ncy, keys: &keys, start: &start, members };
-            let (p, b, r_list, skin) = (&*p, &*b, self.r_list, self.skin);
-            let piece = p.len().div_ceil(threads);
-            let search = |t: usize| cells.search(p, b, t * piece..((t + 1) * piece).min(p.len()), r_list, skin);
-            if threads == 1 {
-                vec![search(0)]
-            } else {
-                (0..threads).into_par_iter().map(search).collect()
-            }
+            cells.search(p, b, 0..p.len(), self.r_list, self.skin)
         } else {
-            vec![search_brute_force(p, b, self.skin)]
+            search_brute_force(p, b, self.skin)
         };
-        self.join(found);
+        (self.i, self.j, self.image_x, self.image_y) = (found.i, found.j, found.image_x, found.image_y);
         // old index -> new index (the sort's inverse)
         let new_index = order.map(|order| {
             let mut inv = vec![0u32; order.len()];
@@ -155,27 +141,12 @@ impl PairList {
         });
         let old = SpringsByIndex::new(&old_i, &old_j, &old_spring, new_index.as_deref(), p.len());
         let (i, j) = (&self.i, &self.j);
-        let carried = |k: usize| old.spring_of(i[k], j[k]);
-        self.spring = if threads == 1 { (0..i.len()).map(carried).collect() } else { (0..i.len()).into_par_iter().with_min_len(i.len().div_ceil(threads).max(1)).map(carried).collect() };
+        self.spring = (0..i.len()).map(|k| old.spring_of(i[k], j[k])).collect();
         self.build_incidence(p.len());
         self.x0 = p.x.clone();
         self.y0 = p.y.clone();
         self.offset0 = b.offset;
         self.builds += 1;
-    }
-
-    /// The pair arrays from the search's pieces, in piece order (the first piece's arrays
-    /// extended, so one piece is moved, not copied).
-    fn join(&mut self, found: Vec<Found>) {
-        let mut pieces = found.into_iter();
-        let mut all = pieces.next().unwrap_or_default();
-        for f in pieces {
-            all.i.extend_from_slice(&f.i);
-            all.j.extend_from_slice(&f.j);
-            all.image_x.extend_from_slice(&f.image_x);
-            all.image_y.extend_from_slice(&f.image_y);
-        }
-        (self.i, self.j, self.image_x, self.image_y) = (all.i, all.j, all.image_x, all.image_y);
     }
 
     /// Rebuild the per-particle incidence from the pair arrays (also used after a restore).

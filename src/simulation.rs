@@ -171,9 +171,7 @@ impl Simulation {
                 team::Exit::Done => {}
                 team::Exit::NonFinite => return self.check_finite(),
                 team::Exit::Rebuild => {
-                    // the region's box is the interrupted step's (advanced unless the tilt lags);
-                    // built on this thread: handing the search to the rayon pool cost more than it
-                    // saved on every size measured (README, "Speed")
+                    // the region's box is the interrupted step's (advanced unless the tilt lags)
                     self.list.rebuild(&mut self.particles, &mut self.boundary);
                     mid = true;
                 }

@@ -564,3 +564,27 @@ pub fn run_all(cfg: &RunConfig, dir: &Path, resume: bool, progress: &dyn Progres
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{PointJson, RatePoint};
+    use rand::{Rng, SeedableRng};
+
+    /// A finished rate goes into a checkpoint as JSON; a resumed sweep must read back the same
+    /// bits (serde_json's default float parser may be one unit in the last place off).
+    #[test]
+    fn a_finished_rate_reads_back_from_its_json_bit_for_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..20_000 {
+            let mut v = || rng.gen::<f64>() * 10f64.powi(rng.gen_range(-12..3));
+            let p = RatePoint { branch: "down".into(), gamma_dot: v(), sigma: v(), sigma_sem: v(), sigma_plateau: true, pressure: v(), pressure_sem: v(), z: v(), z_no_rattlers: v(), sliding_fraction: v(), temperature: v(), eta: v(), steps: 7 };
+            let back: PointJson = serde_json::from_str(&serde_json::to_string(&p).unwrap()).unwrap();
+            let bits = |q: [f64; 10]| q.map(f64::to_bits);
+            assert_eq!(
+                bits([back.gamma_dot, back.sigma, back.sigma_sem, back.pressure, back.pressure_sem, back.z, back.z_no_rattlers, back.sliding_fraction, back.temperature, back.eta]),
+                bits([p.gamma_dot, p.sigma, p.sigma_sem, p.pressure, p.pressure_sem, p.z, p.z_no_rattlers, p.sliding_fraction, p.temperature, p.eta]),
+                "{p:?}"
+            );
+        }
+    }
+}
