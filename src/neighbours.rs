@@ -126,7 +126,7 @@ impl PairList {
                 Some(&by_cell[..])
             };
             let cells = Cells { ncx, ncy, keys: &keys, start: &start, members };
-            cells.search(p, b, 0..p.len(), self.r_list, self.skin)
+            cells.search(p, b, self.r_list, self.skin)
         } else {
             search_brute_force(p, b, self.skin)
         };
@@ -173,7 +173,7 @@ impl PairList {
     }
 }
 
-/// The pairs a search found for a range of particles, in list order.
+/// The pairs a search found, in list order.
 #[derive(Default)]
 struct Found {
     i: Vec<u32>,
@@ -233,14 +233,15 @@ struct Cells<'a> {
 }
 
 impl Cells<'_> {
-    /// The listed pairs (a, m > a) of the particles a in `particles`. Each a meets its
+    /// The listed pairs (a, m > a) of all particles a. Each a meets its
     /// neighbours in the same order: rows below to above, columns left to right, m ascending.
-    fn search(&self, p: &Particles, b: &LeesEdwards, particles: std::ops::Range<usize>, r_list: f64, skin: f64) -> Found {
+    fn search(&self, p: &Particles, b: &LeesEdwards, r_list: f64, skin: f64) -> Found {
         let (ncx, ncy, start) = (self.ncx, self.ncy, self.start);
         let wx = b.lx / ncx as f64;
+        // a capacity hint, a little above the 2.7 listed pairs per disk of a dense packing
         let pairs_per_particle = 4;
-        let mut found = Found::with_capacity(pairs_per_particle * particles.len());
-        for a in particles {
+        let mut found = Found::with_capacity(pairs_per_particle * p.len());
+        for a in 0..p.len() {
             let (xa, ya) = (p.x[a], p.y[a]);
             let cy = (self.keys[a] as usize / ncx) as isize;
             for dyc in -1isize..=1 {
