@@ -284,7 +284,7 @@ impl Fixture {
 /// with `half_step`, v(n) - dt/2 f(n)/m and omega(n) - dt/2 tau(n)/I (what the forces of
 /// step n saw); Lees-Edwards offset `offset`. Forces are evaluated as in LAMMPS's setup
 /// (springs zero and not advanced).
-fn engine_at_frame(scene: &Scene, fix: &Fixture, map: &[usize], frame: usize, half_step: bool, offset: f64) -> Result<Simulation> {
+fn engine_at_frame(scene: &Scene, fix: &Fixture, map: &[usize], frame: usize, half_step: bool, offset: f64, skin: f64) -> Result<Simulation> {
     let n = map.len();
     let dtf = 0.5 * scene.dt;
     let (mut x, mut y) = (Vec::with_capacity(n), Vec::with_capacity(n));
@@ -310,7 +310,7 @@ fn engine_at_frame(scene: &Scene, fix: &Fixture, map: &[usize], frame: usize, ha
     p.omega = om;
     let mut b = LeesEdwards::new(scene.box_.lx, scene.box_.ly, scene.shear_rate);
     b.offset = offset;
-    Simulation::new(p, b, scene.contact, scene.dt, DEFAULT_SKIN)
+    Simulation::new(p, b, scene.contact, scene.dt, skin)
 }
 
 /// Largest |engine - LAMMPS| of fx, fy, torque at one frame (engine's last force evaluation).
@@ -340,10 +340,17 @@ struct FrameDiff {
 
 /// Largest |engine - LAMMPS| of positions (through the nearest Lees-Edwards image: the two
 /// codes wrap at different steps), velocities (with the image's velocity jump), spins, forces.
+/// The images are those of the box the last forces saw: with the tilt lag both codes wrap a
+/// disk across y with the offset one step behind, so a disk wrapped by one code only is
+/// displaced by that offset's image, not by the current one's (one step's gamma_dot ly dt).
 fn state_difference(sim: &Simulation, fix: &Fixture, map: &[usize], frame: usize) -> FrameDiff {
     let idx = sim.particles.index_of_id();
     let p = &sim.particles;
-    let b = &sim.boundary;
+    let mut b = sim.boundary.clone();
+    if sim.lammps_tilt_lag {
+        b.advance(-sim.dt);
+    }
+    let b = &b;
     let mut d = FrameDiff::default();
     for (k, &j) in map.iter().enumerate() {
         let e = idx[k];
@@ -385,12 +392,12 @@ fn exactly_touching(sim: &Simulation) -> i64 {
         .count() as i64
 }
 
-fn run_trajectory(scene: &Scene, fix: &Fixture, map: &[usize], lag: bool, law: Option<crate::contact::ContactLaw>) -> Result<Trajectory> {
+fn run_trajectory(scene: &Scene, fix: &Fixture, map: &[usize], lag: bool, law: Option<crate::contact::ContactLaw>, skin: f64) -> Result<Trajectory> {
     let mut sc = scene.clone();
     if let Some(l) = law {
         sc.contact = l;
     }
-    let mut sim = engine_at_frame(&sc, fix, map, 0, false, fix.xy_force[0])?;
+    let mut sim = engine_at_frame(&sc, fix, map, 0, false, fix.xy_force[0], skin)?;
     sim.lammps_tilt_lag = lag;
     let mut t = Trajectory { diffs: Vec::new(), sigma: Vec::new(), pressure: Vec::new(), z: Vec::new(), contacts: Vec::new(), exact_touch: Vec::new() };
     let record = |sim: &Simulation, frame: usize, t: &mut Trajectory| {
@@ -419,13 +426,19 @@ fn max_of<'a>(it: impl Iterator<Item = &'a FrameDiff>, f: impl Fn(&FrameDiff) ->
 
 /// All checks of one scene against one fixture.
 pub fn validate_scene(scene_path: &Path, fixture_path: &Path) -> Result<Vec<Check>> {
+    validate_scene_with_skin(scene_path, fixture_path, DEFAULT_SKIN)
+}
+
+/// [`validate_scene`] with the engine's pair list built with this Verlet skin (the checks hold
+/// for any skin: it changes when the engine rebuilds and wraps, and the order of its sums).
+pub fn validate_scene_with_skin(scene_path: &Path, fixture_path: &Path, skin: f64) -> Result<Vec<Check>> {
     let scene = Scene::load(scene_path)?;
     let fix = Fixture::load(fixture_path)?;
     let map = fix.match_scene(&scene)?;
     if scene.particles.id.len() <= FEW_BODY_MAX {
-        few_body(&scene, &fix, &map)
+        few_body(&scene, &fix, &map, skin)
     } else {
-        many_body(&scene, &fix, &map)
+        many_body(&scene, &fix, &map, skin)
     }
 }
 
@@ -434,7 +447,7 @@ fn scale_of(a: &[f64]) -> f64 {
     a.iter().fold(0.0f64, |m, v| m.max(v.abs()))
 }
 
-fn few_body(scene: &Scene, fix: &Fixture, map: &[usize]) -> Result<Vec<Check>> {
+fn few_body(scene: &Scene, fix: &Fixture, map: &[usize], skin: f64) -> Result<Vec<Check>> {
     let name = &scene.name;
     let mut out = Vec::new();
     // frame 0 = the scene exactly (orthogonal box; read_data values written with repr)
@@ -447,7 +460,7 @@ fn few_body(scene: &Scene, fix: &Fixture, map: &[usize]) -> Result<Vec<Check>> {
     }
     out.push(Check::agreement(name, "frame 0 = scene (x, v, omega)", f64::NAN, f64::NAN, d0, 0.0, "orthogonal box: read_data of repr-written values is exact"));
 
-    let t = run_trajectory(scene, fix, map, false, None)?;
+    let t = run_trajectory(scene, fix, map, false, None, skin)?;
     let pos_scale = fix.lx.max(fix.ly);
     let v_scale = scale_of(&fix.vx).max(scale_of(&fix.vy));
     let w_scale = scale_of(&fix.omega);
@@ -487,7 +500,7 @@ fn few_body(scene: &Scene, fix: &Fixture, map: &[usize]) -> Result<Vec<Check>> {
         // for 1e6: the substitution is harmless only if the cone never acts
         let mut law = scene.contact;
         law.mu = 1e6;
-        let t6 = run_trajectory(scene, fix, map, false, Some(law))?;
+        let t6 = run_trajectory(scene, fix, map, false, Some(law), skin)?;
         let d = max_of(t6.diffs.iter(), |d| d.dr.max(d.dv).max(d.dw).max(d.df).max(d.dt));
         out.push(Check::agreement(
             name,
@@ -510,7 +523,7 @@ fn lag_force_bound(scene: &Scene) -> f64 {
     12.0 * scene.contact.kn * (scene.shear_rate * scene.box_.ly * scene.dt).abs()
 }
 
-fn many_body(scene: &Scene, fix: &Fixture, map: &[usize]) -> Result<Vec<Check>> {
+fn many_body(scene: &Scene, fix: &Fixture, map: &[usize], skin: f64) -> Result<Vec<Check>> {
     let name = &scene.name;
     let mut out = Vec::new();
     let sheared = scene.shear_rate != 0.0;
@@ -518,7 +531,7 @@ fn many_body(scene: &Scene, fix: &Fixture, map: &[usize]) -> Result<Vec<Check>> 
     let force_reason = "32 eps (max|f| + k_n lx): pair sums in another order (<= 8 terms) and positions wrapped by the engine";
 
     // identical state, frame 0: LAMMPS setup (v(0), springs zero and not advanced)
-    let sim0 = engine_at_frame(scene, fix, map, 0, false, fix.xy_force[0])?;
+    let sim0 = engine_at_frame(scene, fix, map, 0, false, fix.xy_force[0], skin)?;
     let (df, dt, fmax) = force_difference(&sim0, fix, map, 0);
     out.push(Check::agreement(name, "forces, frame 0 (identical state)", f64::NAN, fmax, df, force_tol(fmax), force_reason));
     if !scene.contact.is_frictionless() {
@@ -529,13 +542,13 @@ fn many_body(scene: &Scene, fix: &Fixture, map: &[usize]) -> Result<Vec<Check>> 
     if scene.contact.is_frictionless() {
         let (mut worst, mut worst_lag, mut fmax_all) = (0.0f64, 0.0f64, 0.0f64);
         for f in 0..fix.frames {
-            let sim = engine_at_frame(scene, fix, map, f, f > 0, fix.xy_force[f])?;
+            let sim = engine_at_frame(scene, fix, map, f, f > 0, fix.xy_force[f], skin)?;
             let (df, _, fmax) = force_difference(&sim, fix, map, f);
             worst = worst.max(df);
             fmax_all = fmax_all.max(fmax);
             if sheared && f > 0 {
                 // the engine's default timing: the frame's own offset xy[n]
-                let sim = engine_at_frame(scene, fix, map, f, true, fix.xy[f])?;
+                let sim = engine_at_frame(scene, fix, map, f, true, fix.xy[f], skin)?;
                 worst_lag = worst_lag.max(force_difference(&sim, fix, map, f).0);
             }
         }
@@ -555,7 +568,7 @@ fn many_body(scene: &Scene, fix: &Fixture, map: &[usize]) -> Result<Vec<Check>> 
     }
 
     // trajectory with the LAMMPS tilt lag: agreement until round-off growth is visible
-    let lag = run_trajectory(scene, fix, map, true, None)?;
+    let lag = run_trajectory(scene, fix, map, true, None, skin)?;
     let k = scene.output_every as f64;
     let diverged = lag.diffs.iter().position(|d| d.dr > DIVERGENCE_THRESHOLD);
     let div_step = diverged.map(|f| f as f64 * k).unwrap_or(scene.steps as f64 + k);
@@ -598,7 +611,7 @@ fn many_body(scene: &Scene, fix: &Fixture, map: &[usize]) -> Result<Vec<Check>> 
     ));
 
     // the engine's default timing (no lag): a different trajectory from step 1 on
-    let def = run_trajectory(scene, fix, map, false, None)?;
+    let def = run_trajectory(scene, fix, map, false, None, skin)?;
     if sheared {
         let def_div = def.diffs.iter().position(|d| d.dr > DIVERGENCE_THRESHOLD).map(|f| f as f64 * k).unwrap_or(scene.steps as f64 + k);
         out.push(Check::deviation(

@@ -61,6 +61,20 @@ fn many_body_scenes_agree_with_lammps() {
     assert_all_pass(&checks);
 }
 
+/// The checks do not depend on when the engine rebuilds its list: with another skin it wraps
+/// disks across y at other steps than with the default, and with the tilt lag both codes wrap
+/// with the offset one step behind. A comparison through the current offset's images saw a
+/// disk wrapped by one code only as displaced by gamma_dot ly dt (9.6e-3 here at skin 0.35).
+#[test]
+fn lag_mode_checks_hold_for_another_skin() {
+    let name = "shear_n512_phi080_r1e-2_mu0";
+    for skin in [0.35, 0.5] {
+        let checks = validate::validate_scene_with_skin(&scene(name), &fixture(name), skin).unwrap();
+        assert!(checks.iter().any(|c| c.observable.contains("lag mode")), "no lag-mode checks");
+        assert_all_pass(&checks);
+    }
+}
+
 /// Known deviations (scene, observable prefix): each must be reported and present (XFAIL).
 /// When one disappears the check turns XPASS and this test fails: find out why, then update.
 const EXPECTED_FAILURES: &[(&str, &str)] = &[
