@@ -303,14 +303,15 @@ pub fn reference_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("reference")
 }
 
-/// Run LAMMPS on `scene` for `steps` steps on `ranks` MPI ranks via reference/bench.py.
-pub fn run_lammps(scene: &Path, steps: u64, ranks: usize) -> Result<LammpsRun> {
+/// Run LAMMPS on `scene` for `steps` steps on `ranks` MPI ranks via reference/bench.py, with
+/// `neighbor skin bin`.
+pub fn run_lammps(scene: &Path, steps: u64, ranks: usize, skin: f64) -> Result<LammpsRun> {
     let script = reference_dir().join("bench.py");
     let out = std::process::Command::new("python3")
         .arg(&script)
         .arg(scene)
         .args(["--steps", &steps.to_string(), "--ranks", &ranks.to_string()])
-        .args(["--sample-every", &SAMPLE_EVERY.to_string(), "--json"])
+        .args(["--sample-every", &SAMPLE_EVERY.to_string(), "--skin", &skin.to_string(), "--json"])
         .output()
         .map_err(|e| Error::Other(format!("cannot run python3 {}: {e}", script.display())))?;
     if !out.status.success() {
@@ -340,6 +341,8 @@ pub struct Race {
     pub n: usize,
     pub steps: u64,
     pub threads: usize,
+    /// The Verlet skin of both codes (LAMMPS `neighbor skin bin`).
+    pub skin: f64,
     pub engine_atom_steps_per_s: f64,
     pub engine_sigma_mean: f64,
     pub engine_sigma_sem: f64,
@@ -382,7 +385,8 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         let path = dir.join("bench_scene.json");
         Scene::from_simulation(&sim, "bench_scene", "fricjam bench: prepared sheared packing", req.steps, req.steps)
             .save(&path)?;
-        let runs: Result<Vec<LammpsRun>> = [1, 2].iter().map(|&r| run_lammps(&path, req.steps, r)).collect();
+        // LAMMPS lists with the engine's skin: both are fastest near it (README, "Speed")
+        let runs: Result<Vec<LammpsRun>> = [1, 2].iter().map(|&r| run_lammps(&path, req.steps, r, req.skin)).collect();
         let _ = std::fs::remove_dir_all(&dir);
         lammps = runs?;
     }
@@ -402,6 +406,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         n: req.n,
         steps: req.steps,
         threads,
+        skin: req.skin,
         engine_atom_steps_per_s: e.atom_steps_per_s,
         engine_sigma_mean: e.sigma_mean,
         engine_sigma_sem: e.sigma_sem,

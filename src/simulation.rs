@@ -14,7 +14,7 @@ use crate::walls::TopWall;
 use crate::{Error, Result};
 
 /// Default Verlet skin: chosen by measurement in `fricjam bench` (see README, "Time step and skin").
-pub const DEFAULT_SKIN: f64 = 0.3;
+pub const DEFAULT_SKIN: f64 = 0.5;
 
 #[derive(Clone, Debug)]
 pub struct Simulation {

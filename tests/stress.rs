@@ -106,7 +106,10 @@ fn engine_regions_move_the_top_wall_as_the_serial_step_bit_for_bit() {
         let law = ContactLaw { mu, ..law() };
         let p = small_protocol(vec![sigma], 100.0);
         let start = stress::start_state(512, 0.78, 5, &law, DEFAULT_DT, &p).unwrap();
-        let base = WallSystem::from_sheared(start, p.wall_thickness, sigma).unwrap();
+        let mut base = WallSystem::from_sheared(start, p.wall_thickness, sigma).unwrap();
+        // a skin below the default's, so that the run rebuilds the list several times (the
+        // criterion with it is stricter than the built list needs until the next build)
+        base.sim.list.skin = 0.3;
         let (v0, builds0) = (base.velocity, base.sim.list.builds);
         let mut reference = base.clone();
         let mut serial = base.clone();

@@ -23,7 +23,8 @@ pub struct BenchArgs {
     pub seed: u64,
     #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
     pub mu: f64,
-    /// Verlet skin (default: the engine's, chosen by this benchmark).
+    /// Verlet skin of the engine and, in the race, of LAMMPS (default: the engine's, chosen by
+    /// this benchmark).
     #[arg(long, default_value_t = DEFAULT_SKIN, allow_negative_numbers = true)]
     pub skin: f64,
     /// Rayon threads (default: all cores); 1 runs the serial path.
@@ -117,7 +118,7 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
         ("LAMMPS 2 rank", r.lammps_2rank_atom_steps_per_s, r.lammps_2rank_sigma_mean),
     ] {
         if let (Some(s), Some(sig)) = (s, sig) {
-            println!("{label} {s:>10.3e} atom-steps/s  (sigma {sig:.6e})");
+            println!("{label} {s:>10.3e} atom-steps/s  (sigma {sig:.6e}, neighbor skin {} as the engine's)", req.skin);
         }
     }
     if let Some(x) = r.ratio_vs_best_lammps {
