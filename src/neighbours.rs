@@ -182,13 +182,6 @@ struct Found {
     image_y: Vec<f64>,
 }
 
-/// The particles of one cell that a search meets: an index range (particles sorted by cell)
-/// or listed.
-enum Members<'a> {
-    Range(std::ops::Range<usize>),
-    Listed(&'a [u32]),
-}
-
 impl Found {
     fn with_capacity(pairs: usize) -> Self {
         Found { i: Vec::with_capacity(pairs), j: Vec::with_capacity(pairs), image_x: Vec::with_capacity(pairs), image_y: Vec::with_capacity(pairs) }
@@ -238,7 +231,8 @@ impl Cells<'_> {
     fn search(&self, p: &Particles, b: &LeesEdwards, r_list: f64, skin: f64) -> Found {
         let (ncx, ncy, start) = (self.ncx, self.ncy, self.start);
         let wx = b.lx / ncx as f64;
-        // a capacity hint, a little above the 2.7 listed pairs per disk of a dense packing
+        // a capacity hint, a little above the 3.2 listed pairs per disk of a dense packing at
+        // the default skin
         let pairs_per_particle = 4;
         let mut found = Found::with_capacity(pairs_per_particle * p.len());
         for a in 0..p.len() {
@@ -264,35 +258,38 @@ impl Cells<'_> {
                 let xc = xa - ny * b.offset;
                 let first = ((xc - r_list) / wx).floor() as isize;
                 let last = ((xc + r_list) / wx).floor() as isize;
-                // the column wrapped into the box and its image number, stepped along
-                let (mut column, mut nx) = wrap_column(first, ncx);
-                for _ in first..=last {
-                    let c = cell_index(row as usize, column, ncx);
-                    // the cell's image: its particles' images near a are shifted by this
-                    let im = Image { nx, ny: ny as i32 };
-                    column += 1;
-                    if column == ncx {
-                        (column, nx) = (0, nx + 1);
+                // the columns first..=last (at most 3, and ncx >= 3) wrapped into the box: a run
+                // up to the box's right side and, if it wraps, one from column 0 with the next
+                // image; the cells of a run share their image and so their shift
+                let count = (last - first + 1) as usize;
+                let (column, nx) = wrap_column(first, ncx);
+                let inside = count.min(ncx - column);
+                for (columns, nx) in [(column..column + inside, nx), (0..count - inside, nx + 1)] {
+                    if columns.is_empty() {
+                        continue;
                     }
-                    let (from, to) = (start[c] as usize, start[c + 1] as usize);
-                    // a cell's particles in increasing index order: those above a are a suffix
-                    // (with the particles sorted by cell, most cells before a's have none)
-                    let members = match self.members {
-                        None if to <= a + 1 => continue,
-                        None => Members::Range(from.max(a + 1)..to),
-                        Some(members) => {
-                            let cell = &members[from..to];
-                            Members::Listed(&cell[cell.partition_point(|&m| m as usize <= a)..])
-                        }
-                    };
+                    let im = Image { nx, ny: ny as i32 };
                     let (sx, sy) = b.shift(im);
                     let mut near = |m: usize| {
                         let (dx, dy) = (xa - p.x[m] - sx, ya - p.y[m] - sy);
                         found.push_if_within(p, skin, a, m, dx, dy, im);
                     };
-                    match members {
-                        Members::Range(r) => r.for_each(&mut near),
-                        Members::Listed(l) => l.iter().for_each(|&m| near(m as usize)),
+                    match self.members {
+                        // particles sorted by cell: a run's cells are one index range, left to
+                        // right and m ascending; those above a are a suffix (with most runs
+                        // before a's cell empty of them)
+                        None => {
+                            let from = start[cell_index(row as usize, columns.start, ncx)] as usize;
+                            let to = start[cell_index(row as usize, columns.end - 1, ncx) + 1] as usize;
+                            (from.max(a + 1)..to).for_each(&mut near);
+                        }
+                        Some(members) => {
+                            for column in columns {
+                                let c = cell_index(row as usize, column, ncx);
+                                let cell = &members[start[c] as usize..start[c + 1] as usize];
+                                cell[cell.partition_point(|&m| m as usize <= a)..].iter().for_each(|&m| near(m as usize));
+                            }
+                        }
                     }
                 }
             }
@@ -410,7 +407,34 @@ fn counting_sort(keys: &[u32], buckets: usize) -> (Vec<u32>, Vec<u32>) {
 
 #[cfg(test)]
 mod tests {
-    use super::wrap_column;
+    use super::{search_brute_force, wrap_column, Found, PairList};
+
+    /// (i, j, n_x, n_y) of every pair, sorted: the set a search found.
+    fn pair_set(f: &Found) -> Vec<(u32, u32, i64, i64)> {
+        let mut v: Vec<_> = (0..f.i.len()).map(|k| (f.i[k], f.j[k], f.image_x[k] as i64, f.image_y[k] as i64)).collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn the_cell_search_finds_the_brute_force_pairs_sorted_or_not() {
+        // sheared boxes (the search runs around x_a - n_y offset across y) and skins up to
+        // a cell width of 2.3, so that a row's columns wrap across x in every box
+        for (offset, skin) in [(0.0, 0.3), (3.7, 0.5), (11.2, 0.9)] {
+            let (p, mut b) = crate::prepare::random_packing(300, 0.8, 3).unwrap();
+            b.offset = offset;
+            for sort in [true, false] {
+                let (mut q, mut bq) = (p.clone(), b.clone());
+                let mut list = PairList::new(skin);
+                list.sort_particles = sort;
+                list.rebuild(&mut q, &mut bq);
+                let found = Found { i: list.i.clone(), j: list.j.clone(), image_x: list.image_x.clone(), image_y: list.image_y.clone() };
+                let brute = search_brute_force(&q, &bq, skin);
+                assert!(brute.i.len() > 500 && brute.image_y.iter().any(|&n| n != 0.0) && brute.image_x.iter().any(|&n| n != 0.0));
+                assert_eq!(pair_set(&found), pair_set(&brute), "offset {offset}, skin {skin}, sorted {sort}");
+            }
+        }
+    }
 
     #[test]
     fn a_wrapped_column_is_the_euclidean_division() {
