@@ -534,7 +534,9 @@ impl Accumulator<'_> {
     fn add_block<T: ImageCode>(&mut self, b: &Block, pairs: &PairSet<T>) {
         let len = pairs.len().min(BLOCK);
         let (i, j, code) = (&pairs.i[..len], &pairs.j[..len], pairs.code);
-        if !code.is_empty() {
+        // a block without halo targets (most blocks) scatters straight: its targets are then
+        // i - base and j - base, as without codes
+        if !code.is_empty() && code[..len].iter().any(|c| (c[0] | c[1]) & SLOT != 0) {
             let code = &code[..len];
             for u in 0..len {
                 let o = PairOutput { fx: b.fx[u], fy: b.fy[u], torque_i: b.ti[u], torque_j: b.tj[u], touching: true, sliding: false };
