@@ -187,6 +187,8 @@ pub const SLOT: u32 = 1 << 31;
 pub struct Targets {
     pub code: Vec<[u32; 2]>,
     pub halo_start: Vec<u32>,
+    /// The halo particles, ascending (those with slots).
+    pub halo: Vec<u32>,
     pub slots: Vec<SharedF64>,
     /// (list build, particle piece length, particles, pairs) these were made for.
     key: (u64, usize, usize, usize),
@@ -208,6 +210,8 @@ impl Targets {
                 halo[list.j[q] as usize] = true;
             }
         }
+        self.halo.clear();
+        self.halo.extend((0..n as u32).filter(|&a| halo[a as usize]));
         let deg = |a: usize| list.incidence_start[a + 1] - list.incidence_start[a];
         self.halo_start.clear();
         self.halo_start.push(0);
@@ -237,7 +241,7 @@ impl Targets {
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.code.capacity() * 8 + self.halo_start.capacity() * 4 + self.slots.capacity() * 8
+        self.code.capacity() * 8 + (self.halo_start.capacity() + self.halo.capacity()) * 4 + self.slots.capacity() * 8
     }
 }
 
@@ -1194,20 +1198,17 @@ impl<'a> ParticlePiece<'a> {
         Accumulator { base: self.base, fx: self.fx, fy: self.fy, torque: self.torque, slots, wall: None }
     }
 
-    /// Finish the halo particles' sums from their slots (`halo_start` empty when there are
-    /// none), in pair order; before the closing kick ([`crate::integrator::close_piece`]).
-    pub fn gather_halo(&mut self, halo_start: &[u32], slots: &[SharedF64]) {
-        if halo_start.is_empty() {
-            return;
-        }
+    /// Finish the sums of this piece's halo particles (of `halo`, all pieces' in ascending
+    /// order; empty when there are none) from their slots, in pair order; before the closing
+    /// kick ([`crate::integrator::close_piece`]).
+    pub fn gather_halo(&mut self, halo_start: &[u32], halo: &[u32], slots: &[SharedF64]) {
         let k = self.len();
         let (fx, fy, tq) = (&mut self.fx[..k], &mut self.fy[..k], &mut self.torque[..k]);
-        let start = &halo_start[self.base..self.base + k + 1];
-        for q in 0..k {
-            let (from, to) = (start[q] as usize, start[q + 1] as usize);
-            if from < to {
-                (fx[q], fy[q], tq[q]) = slot_sum(slots, from, to);
-            }
+        let (base, end) = (self.base as u32, (self.base + k) as u32);
+        let mine = &halo[halo.partition_point(|&a| a < base)..halo.partition_point(|&a| a < end)];
+        for &a in mine {
+            let q = (a - base) as usize;
+            (fx[q], fy[q], tq[q]) = slot_sum(slots, halo_start[a as usize] as usize, halo_start[a as usize + 1] as usize);
         }
     }
 }

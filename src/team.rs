@@ -211,7 +211,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         work.targets.prepare(list, n, piece_len);
     }
     let (kin, targets) = (&work.kin[..], &work.targets);
-    let (halo_start, slots): (&[u32], &[SharedF64]) = if threads > 1 { (&targets.halo_start, &targets.slots) } else { (&[], &[]) };
+    let (halo_start, halo_particles, slots): (&[u32], &[u32], &[SharedF64]) = if threads > 1 { (&targets.halo_start, &targets.halo, &targets.slots) } else { (&[], &[], &[]) };
     let (law, dt, lag) = (sim.law, sim.dt, sim.lammps_tilt_lag);
     let start_box = sim.boundary.clone();
     let reference_xy = (list.x0.len() == n).then_some((&list.x0[..], &list.y0[..], list.offset0));
@@ -411,7 +411,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 }
                 passes += 1;
                 signals.pass_finished(k, passes, &barrier);
-                piece.gather_halo(halo_start, slots);
+                piece.gather_halo(halo_start, halo_particles, slots);
                 for run in &halo {
                     closed = close(&mut piece, run.clone(), closed);
                 }
@@ -433,7 +433,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             } else {
                 signals.pass_finished(k, passes, &barrier);
             }
-            piece.gather_halo(halo_start, slots);
+            piece.gather_halo(halo_start, halo_particles, slots);
             if let (Some(top), Some(cross)) = (top.as_mut(), &cross) {
                 top.wall_force = cross.wall_force();
                 top.half_kick(dt);
