@@ -126,7 +126,7 @@ impl PairList {
                 Some(&by_cell[..])
             };
             let cells = Cells { ncx, ncy, keys: &keys, start: &start, members };
-            cells.search(p, b, self.r_list, self.skin)
+            cells.search(p, b, self.skin)
         } else {
             search_brute_force(p, b, self.skin)
         };
@@ -199,6 +199,41 @@ impl Found {
             self.image_y.push(im.ny as f64);
         }
     }
+
+    /// [`Found::push_if_within`] for the particles `range` (all with image `im`, shift (sx,
+    /// sy)), in order. Without a branch on the test: about one in three is within, and the
+    /// mispredicted branch was the search's largest cost.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn push_within(&mut self, p: &Particles, skin: f64, a: usize, (xa, ya): (f64, f64), range: std::ops::Range<usize>, (sx, sy): (f64, f64), im: Image) {
+        let (x, y, radius) = (&p.x[range.clone()], &p.y[range.clone()], &p.radius[range.clone()]);
+        let more = range.len();
+        self.i.reserve(more);
+        self.j.reserve(more);
+        self.image_x.reserve(more);
+        self.image_y.reserve(more);
+        let (ra, nx, ny) = (p.radius[a], im.nx as f64, im.ny as f64);
+        let mut len = self.i.len();
+        for (u, m) in range.enumerate() {
+            let (dx, dy) = (xa - x[u] - sx, ya - y[u] - sy);
+            let cut = ra + radius[u] + skin;
+            // SAFETY: len < the length before the loop + `more`, within the capacity reserved
+            unsafe {
+                *self.i.as_mut_ptr().add(len) = a as u32;
+                *self.j.as_mut_ptr().add(len) = m as u32;
+                *self.image_x.as_mut_ptr().add(len) = nx;
+                *self.image_y.as_mut_ptr().add(len) = ny;
+            }
+            len += (dx * dx + dy * dy < cut * cut) as usize;
+        }
+        // SAFETY: the first len entries of each are written (the reserved ones by the loop)
+        unsafe {
+            self.i.set_len(len);
+            self.j.set_len(len);
+            self.image_x.set_len(len);
+            self.image_y.set_len(len);
+        }
+    }
 }
 
 /// Every pair by minimum image (boxes too small for three cells a side).
@@ -228,7 +263,7 @@ struct Cells<'a> {
 impl Cells<'_> {
     /// The listed pairs (a, m > a) of all particles a. Each a meets its
     /// neighbours in the same order: rows below to above, columns left to right, m ascending.
-    fn search(&self, p: &Particles, b: &LeesEdwards, r_list: f64, skin: f64) -> Found {
+    fn search(&self, p: &Particles, b: &LeesEdwards, skin: f64) -> Found {
         let (ncx, ncy, start) = (self.ncx, self.ncy, self.start);
         let wx = b.lx / ncx as f64;
         // a capacity hint, a little above the 3.2 listed pairs per disk of a dense packing at
@@ -256,13 +291,16 @@ impl Cells<'_> {
                     ny = 1.0;
                 }
                 let xc = xa - ny * b.offset;
-                let first = ((xc - r_list) / wx).floor() as isize;
-                let last = ((xc + r_list) / wx).floor() as isize;
-                // the columns first..=last (at most 3, and ncx >= 3) wrapped into the box: a run
-                // up to the box's right side and, if it wraps, one from column 0 with the next
-                // image; the cells of a run share their image and so their shift
-                let count = (last - first + 1) as usize;
-                let (column, nx) = wrap_column(first, ncx);
+                // the column of xc (a's own in its row) and one either side: cells at least
+                // r_list wide hold every particle within r_list of xc there (also with the
+                // column off by one in rounding); the extra column finds no pair, so the list is
+                // the one of the columns (xc -+ r_list) / wx, without their two divisions
+                let centre = if ny == 0.0 { (self.keys[a] as usize % ncx) as isize } else { (xc / wx).floor() as isize };
+                // the three columns (ncx >= 3) wrapped into the box: a run up to the box's right
+                // side and, if it wraps, one from column 0 with the next image; the cells of a
+                // run share their image and so their shift
+                let count = 3;
+                let (column, nx) = wrap_column(centre - 1, ncx);
                 let inside = count.min(ncx - column);
                 for (columns, nx) in [(column..column + inside, nx), (0..count - inside, nx + 1)] {
                     if columns.is_empty() {
@@ -281,7 +319,7 @@ impl Cells<'_> {
                         None => {
                             let from = start[cell_index(row as usize, columns.start, ncx)] as usize;
                             let to = start[cell_index(row as usize, columns.end - 1, ncx) + 1] as usize;
-                            (from.max(a + 1)..to).for_each(&mut near);
+                            found.push_within(p, skin, a, (xa, ya), from.max(a + 1)..to.max(a + 1), (sx, sy), im);
                         }
                         Some(members) => {
                             for column in columns {
