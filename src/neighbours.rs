@@ -299,19 +299,14 @@ impl Cells<'_> {
                 // the three columns (ncx >= 3) wrapped into the box: a run up to the box's right
                 // side and, if it wraps, one from column 0 with the next image; the cells of a
                 // run share their image and so their shift
-                let count = 3;
                 let (column, nx) = wrap_column(centre - 1, ncx);
-                let inside = count.min(ncx - column);
-                for (columns, nx) in [(column..column + inside, nx), (0..count - inside, nx + 1)] {
+                let inside = 3.min(ncx - column);
+                for (columns, nx) in [(column..column + inside, nx), (0..3 - inside, nx + 1)] {
                     if columns.is_empty() {
                         continue;
                     }
                     let im = Image { nx, ny: ny as i32 };
                     let (sx, sy) = b.shift(im);
-                    let mut near = |m: usize| {
-                        let (dx, dy) = (xa - p.x[m] - sx, ya - p.y[m] - sy);
-                        found.push_if_within(p, skin, a, m, dx, dy, im);
-                    };
                     match self.members {
                         // particles sorted by cell: a run's cells are one index range, left to
                         // right and m ascending; those above a are a suffix (with most runs
@@ -322,6 +317,10 @@ impl Cells<'_> {
                             found.push_within(p, skin, a, (xa, ya), from.max(a + 1)..to.max(a + 1), (sx, sy), im);
                         }
                         Some(members) => {
+                            let mut near = |m: usize| {
+                                let (dx, dy) = (xa - p.x[m] - sx, ya - p.y[m] - sy);
+                                found.push_if_within(p, skin, a, m, dx, dy, im);
+                            };
                             for column in columns {
                                 let c = cell_index(row as usize, column, ncx);
                                 let cell = &members[start[c] as usize..start[c + 1] as usize];
