@@ -181,8 +181,10 @@ pub const SLOT: u32 = 1 << 31;
 
 /// Where each pair's two contributions go when the pairs are cut among threads: per pair,
 /// for side i and side j, either a particle's index within its owner's piece or `SLOT | s`,
-/// the halo slot s (three [`SharedF64`], force x, force y, torque, sign applied). A halo
-/// particle's slots are consecutive, in pair order, from `halo_start[a]`.
+/// the halo slot s (three [`SharedF64`], force x, force y, torque, sign applied). The halo
+/// particles are both ends of every pair across two pieces; a halo particle's slots are
+/// consecutive, in pair order, from `halo_start[a]`, so the order in which its pairs are
+/// computed does not matter.
 #[derive(Clone, Debug, Default)]
 pub struct Targets {
     pub code: Vec<[u32; 2]>,
@@ -207,6 +209,7 @@ impl Targets {
         let mut halo = vec![false; n];
         for q in 0..m {
             if owner(list.i[q]) != owner(list.j[q]) {
+                halo[list.i[q] as usize] = true;
                 halo[list.j[q] as usize] = true;
             }
         }
@@ -362,6 +365,11 @@ impl<'a, T: ImageCode> PairSet<'a, T> {
 #[derive(Clone, Debug, Default)]
 pub struct CandidatePairs {
     len: usize,
+    /// The candidates from here on cross to a higher piece (j beyond the thread's particles);
+    /// the others come first. Each part is in list order.
+    crossing_from: usize,
+    /// The crossing ones while a choice runs.
+    crossing: Vec<(u32, u32, u32, i8, i8, [f64; 2], [u32; 2])>,
     /// Whether `code` holds the candidates' halo codes (the last choice had them).
     coded: bool,
     pub index: Vec<u32>,
@@ -376,7 +384,12 @@ pub struct CandidatePairs {
 impl CandidatePairs {
     /// No candidates (the storage stays).
     pub fn clear(&mut self) {
-        self.len = 0;
+        (self.len, self.crossing_from) = (0, 0);
+    }
+
+    /// Where the candidates that cross to a higher piece begin (they run to [`CandidatePairs::len`]).
+    pub fn crossing_from(&self) -> usize {
+        self.crossing_from
     }
 
     /// Room for `k` entries in every array (`code` only `with_code`).
@@ -577,7 +590,8 @@ impl Accumulator<'_> {
 /// The pairs of `range` that can touch before the particles have moved by the contact skin
 /// `skin` ([`crate::neighbours::rebuild_due`] with it): those with |r_ij| < a_i + a_j + skin,
 /// copied in order into `out` with their springs (`springs` and `code` are the range's; `code`
-/// empty with one thread). The others do not touch until then, so the kernel would give them
+/// empty with one thread), those whose j lies beyond `acc`'s particles (crossing to a higher
+/// piece) after the others ([`CandidatePairs::crossing_from`]). The others do not touch until then, so the kernel would give them
 /// zero force and a zero spring: their springs are zeroed here and their halo slots cleared,
 /// and the pair pass may leave them out without changing a bit. The caller has stored the
 /// previous candidates' springs back. The test runs a block at a time ([`near_bits`]), the
@@ -585,6 +599,8 @@ impl Accumulator<'_> {
 /// kernel itself.
 #[allow(clippy::too_many_arguments)]
 pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<usize>, skin: f64, springs: &mut [[f64; 2]], code: &[[u32; 2]], acc: &mut Accumulator, out: &mut CandidatePairs) {
+    // a pair whose j lies beyond the accumulator's particles crosses to a higher piece
+    let piece_end = (acc.base + acc.fx.len()) as u32;
     let k = range.len();
     let springs = &mut springs[..k];
     let (li, lj, imx, imy) = (&c.i[range.clone()], &c.j[range.clone()], &c.image_x[range.clone()], &c.image_y[range]);
@@ -593,6 +609,7 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
     // a block's test first (vectorised, no store), then its candidates copied by their bits: a
     // branch per pair on the test would be mispredicted for about one pair in four
     let mut len = 0;
+    out.crossing.clear();
     for start in (0..k).step_by(BLOCK) {
         let end = k.min(start + BLOCK);
         let near = near_bits(c, kin, &li[start..end], &lj[start..end], &imx[start..end], &imy[start..end], skin);
@@ -600,6 +617,11 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
         while chosen != 0 {
             let q = start + chosen.trailing_zeros() as usize;
             chosen &= chosen - 1;
+            if lj[q] >= piece_end {
+                let code_q = if with_code { code[q] } else { [0; 2] };
+                out.crossing.push((q as u32, li[q], lj[q], image_code(imx[q]), image_code(imy[q]), springs[q], code_q));
+                continue;
+            }
             (out.index[len], out.i[len], out.j[len]) = (q as u32, li[q], lj[q]);
             (out.image_x[len], out.image_y[len]) = (image_code(imx[q]), image_code(imy[q]));
             out.spring[len] = springs[q];
@@ -618,6 +640,16 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
             }
         }
     }
+    out.crossing_from = len;
+    let crossing = std::mem::take(&mut out.crossing);
+    for &(q, i, j, x, y, spring, code_q) in &crossing {
+        (out.index[len], out.i[len], out.j[len], out.image_x[len], out.image_y[len], out.spring[len]) = (q, i, j, x, y, spring);
+        if with_code {
+            out.code[len] = code_q;
+        }
+        len += 1;
+    }
+    out.crossing = crossing;
     (out.len, out.coded) = (len, with_code);
 }
 

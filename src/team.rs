@@ -6,16 +6,19 @@
 //!
 //! 1. after the barrier, the pair pass over its contact candidates ([`forces::pair_piece`]),
 //!    after choosing them again when the particles have moved enough
-//!    ([`forces::contact_candidates`]);
-//! 2. once the threads below it have finished their pair pass ([`PassSignals`]; thread 0 does
-//!    not wait), its halo particles' slot sums, the closing half kick of the step and, in the
-//!    same loop over its particles, the opening of the next step: half kick and drift, their
-//!    [`Kinematics`] records, and the largest displacements since the list build and since
-//!    the candidates were chosen ([`integrator::close_piece`]).
+//!    ([`forces::contact_candidates`]): first the candidates that cross to a higher piece,
+//!    then a signal ([`PassSignals`]), then the others;
+//! 2. once the threads below it have signalled (thread 0 does not wait), its halo particles'
+//!    slot sums, the closing half kick of the step and, in the same loop over its particles,
+//!    the opening of the next step: half kick and drift, their [`Kinematics`] records, and the
+//!    largest displacements since the list build and since the candidates were chosen
+//!    ([`integrator::close_piece`]).
 //!
 //! A pair belongs to the piece of its i and has j > i, so only lower pieces write a piece's
-//! halo slots and read its halo records: a thread need not wait for the pieces above it
-//! before its close. The maxima and finite flags that the barrier publishes come in two sets
+//! halo slots and read its halo records, and only in their crossing pairs: a thread need not
+//! wait for the pieces above it, nor for the rest of the lower pieces' passes. Both ends of a
+//! crossing pair are halo particles, whose sums are their slots in pair order, so running the
+//! crossing pairs first changes no bit; every other particle meets its pairs in list order. The maxima and finite flags that the barrier publishes come in two sets
 //! used in turn, so a thread that runs ahead into its close does not overwrite what a slower
 //! one is still reading. With a top wall, whose force sums every thread's cross pairs, a full
 //! barrier follows the pair pass.
@@ -141,13 +144,13 @@ impl Drop for PoisonOnPanic<'_> {
     }
 }
 
-/// Each thread's count of pair passes finished in the region, one cache line each. A pair
-/// belongs to the piece of its i and has j > i, so the halo slots of a piece are written by the
-/// pair passes of the pieces below it and of its own: a thread gathers (and closes, which
-/// rewrites the halo records the lower pieces read) once the threads below it have finished
-/// their pass, and thread 0 goes straight on to its close. The barrier at the top of a step
-/// still joins everyone (the next pass rewrites the slots; the rebuild decision needs every
-/// thread's maxima).
+/// Each thread's count of pair passes whose crossing pairs are done, one cache line each. A
+/// pair belongs to the piece of its i and has j > i, so the halo slots of a piece are written by
+/// the crossing pairs of the pieces below it and by its own pass: a thread gathers (and closes,
+/// which rewrites the halo records the lower pieces read) once the threads below it have done
+/// their crossing pairs, which come first in their pass; thread 0 goes straight on to its
+/// close. The barrier at the top of a step still joins everyone (the next pass rewrites the
+/// slots; the rebuild decision needs every thread's maxima).
 struct PassSignals {
     finished: Vec<PaddedCount>,
 }
@@ -161,11 +164,16 @@ impl PassSignals {
         PassSignals { finished: (0..threads).map(|_| PaddedCount::default()).collect() }
     }
 
-    /// Thread `k` has finished its `passes`-th pair pass (its slot writes are then visible to
-    /// the threads above it): publish it, then wait until every thread below `k` has finished
-    /// as many (panics, as the barrier does, if a thread of the region has panicked).
-    fn pass_finished(&self, k: usize, passes: usize, barrier: &SpinBarrier) {
+    /// Thread `k` has done the crossing pairs of its `passes`-th pair pass, which it runs first
+    /// (their slot writes are then visible to the threads above it, and it reads their halo
+    /// records no more this step): publish it.
+    fn crossing_done(&self, k: usize, passes: usize) {
         self.finished[k].0.store(passes, Ordering::Release);
+    }
+
+    /// Wait until every thread below `k` has done the crossing pairs of its `passes`-th pass
+    /// (panics, as the barrier does, if a thread of the region has panicked).
+    fn wait_below(&self, k: usize, passes: usize, barrier: &SpinBarrier) {
         for lower in &self.finished[..k] {
             barrier.spin_until(SPIN_LIMIT, || lower.0.load(Ordering::Acquire) >= passes);
         }
@@ -380,7 +388,10 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             } else {
                 &mut []
             };
+            // the candidates crossing to a higher piece come last; the pass does them first
+            let crossing = candidates.crossing_from();
             let (pairs, candidate_springs) = candidates.pairs_and_springs();
+            let all = pairs.len();
             if let (false, None, Some(_), Some(o), true) = (last, top.as_ref(), piece_reference, offset_s, sweep_close) {
                 // the pair pass with the close of this step and the opening of the next behind
                 // it (Lees-Edwards: the next step's box does not depend on the forces)
@@ -392,8 +403,10 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                     (ok && f, moved.max(m))
                 };
                 let mut closed = (true, Displacements { list: 0.0, candidates: 0.0 });
+                forces::pair_piece_in(&ctx, kin, &pairs.block(crossing, all), &mut candidate_springs[crossing..], &mut piece.accumulator(slots), &mut [], &mut scratch);
+                signals.crossing_done(k, passes + 1);
                 let mut sweep = Sweep::new(&interior);
-                let count = pairs.len();
+                let count = crossing;
                 let mut start = 0;
                 loop {
                     let end = count.min(start + SWEEP_PAIRS);
@@ -410,7 +423,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                     start = end;
                 }
                 passes += 1;
-                signals.pass_finished(k, passes, &barrier);
+                signals.wait_below(k, passes, &barrier);
                 piece.gather_halo(halo_start, halo_particles, slots);
                 for run in &halo {
                     closed = close(&mut piece, run.clone(), closed);
@@ -425,13 +438,17 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             }
             let mut acc = piece.accumulator(slots);
             acc.wall = tap;
-            forces::pair_piece(&ctx, kin, &pairs, candidate_springs, &mut acc, record);
+            forces::pair_piece(&ctx, kin, &pairs.block(crossing, all), &mut candidate_springs[crossing..], &mut acc, &mut *record);
+            if top.is_none() {
+                signals.crossing_done(k, passes + 1);
+            }
+            forces::pair_piece(&ctx, kin, &pairs.block(0, crossing), &mut candidate_springs[..crossing], &mut acc, record);
             passes += 1;
             if top.is_some() {
                 // the wall's force sums every thread's cross pairs
                 barrier.wait();
             } else {
-                signals.pass_finished(k, passes, &barrier);
+                signals.wait_below(k, passes, &barrier);
             }
             piece.gather_halo(halo_start, halo_particles, slots);
             if let (Some(top), Some(cross)) = (top.as_mut(), &cross) {
@@ -602,7 +619,8 @@ mod tests {
                     let _guard = PoisonOnPanic(barrier);
                     for round in 1..=2000usize {
                         cells[k].store(round as u64, Ordering::Relaxed);
-                        signals.pass_finished(k, round, barrier);
+                        signals.crossing_done(k, round);
+                        signals.wait_below(k, round, barrier);
                         assert!(cells[..k].iter().all(|c| c.load(Ordering::Relaxed) >= round as u64), "thread {k}, round {round}");
                         barrier.wait();
                     }
