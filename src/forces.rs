@@ -368,8 +368,8 @@ pub struct CandidatePairs {
     /// The candidates from here on cross to a higher piece (j beyond the thread's particles);
     /// the others come first. Each part is in list order.
     crossing_from: usize,
-    /// The crossing ones while a choice runs.
-    crossing: Vec<(u32, u32, u32, i8, i8, [f64; 2], [u32; 2])>,
+    /// The crossing ones' indices in the range while a choice runs.
+    crossing: Vec<u32>,
     /// Whether `code` holds the candidates' halo codes (the last choice had them).
     coded: bool,
     pub index: Vec<u32>,
@@ -591,9 +591,10 @@ impl Accumulator<'_> {
 /// `skin` ([`crate::neighbours::rebuild_due`] with it): those with |r_ij| < a_i + a_j + skin,
 /// copied in order into `out` with their springs (`springs` and `code` are the range's; `code`
 /// empty with one thread), those whose j lies beyond `acc`'s particles (crossing to a higher
-/// piece) after the others ([`CandidatePairs::crossing_from`]). The others do not touch until then, so the kernel would give them
-/// zero force and a zero spring: their springs are zeroed here and their halo slots cleared,
-/// and the pair pass may leave them out without changing a bit. The caller has stored the
+/// piece) after the others ([`CandidatePairs::crossing_from`]). The pairs left out do not touch
+/// until then, so the kernel would give them zero force and a zero spring: their springs are
+/// zeroed here and their halo slots cleared, and the pair pass may leave them out without
+/// changing a bit. The caller has stored the
 /// previous candidates' springs back. The test runs a block at a time ([`near_bits`]), the
 /// copies follow its bits: per pair this was once a scalar loop that cost about as much as the
 /// kernel itself.
@@ -608,6 +609,15 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
     out.make_room(k, with_code);
     // a block's test first (vectorised, no store), then its candidates copied by their bits: a
     // branch per pair on the test would be mispredicted for about one pair in four
+    // the range's pair q as candidate number `at`
+    let copy = |out: &mut CandidatePairs, at: usize, q: usize, springs: &[[f64; 2]]| {
+        (out.index[at], out.i[at], out.j[at]) = (q as u32, li[q], lj[q]);
+        (out.image_x[at], out.image_y[at]) = (image_code(imx[q]), image_code(imy[q]));
+        out.spring[at] = springs[q];
+        if with_code {
+            out.code[at] = code[q];
+        }
+    };
     let mut len = 0;
     out.crossing.clear();
     for start in (0..k).step_by(BLOCK) {
@@ -618,17 +628,11 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
             let q = start + chosen.trailing_zeros() as usize;
             chosen &= chosen - 1;
             if lj[q] >= piece_end {
-                let code_q = if with_code { code[q] } else { [0; 2] };
-                out.crossing.push((q as u32, li[q], lj[q], image_code(imx[q]), image_code(imy[q]), springs[q], code_q));
-                continue;
+                out.crossing.push(q as u32);
+            } else {
+                copy(out, len, q, springs);
+                len += 1;
             }
-            (out.index[len], out.i[len], out.j[len]) = (q as u32, li[q], lj[q]);
-            (out.image_x[len], out.image_y[len]) = (image_code(imx[q]), image_code(imy[q]));
-            out.spring[len] = springs[q];
-            if with_code {
-                out.code[len] = code[q];
-            }
-            len += 1;
         }
         let mut left_out = !near & (u64::MAX >> (BLOCK - (end - start)));
         while left_out != 0 {
@@ -640,13 +644,11 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
             }
         }
     }
+    // the crossing ones after the others (their springs are untouched by the zeroing above)
     out.crossing_from = len;
     let crossing = std::mem::take(&mut out.crossing);
-    for &(q, i, j, x, y, spring, code_q) in &crossing {
-        (out.index[len], out.i[len], out.j[len], out.image_x[len], out.image_y[len], out.spring[len]) = (q, i, j, x, y, spring);
-        if with_code {
-            out.code[len] = code_q;
-        }
+    for &q in &crossing {
+        copy(out, len, q as usize, springs);
         len += 1;
     }
     out.crossing = crossing;

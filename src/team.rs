@@ -18,9 +18,9 @@
 //! halo slots and read its halo records, and only in their crossing pairs: a thread need not
 //! wait for the pieces above it, nor for the rest of the lower pieces' passes. Both ends of a
 //! crossing pair are halo particles, whose sums are their slots in pair order, so running the
-//! crossing pairs first changes no bit; every other particle meets its pairs in list order. The maxima and finite flags that the barrier publishes come in two sets
-//! used in turn, so a thread that runs ahead into its close does not overwrite what a slower
-//! one is still reading. With a top wall, whose force sums every thread's cross pairs, a full
+//! crossing pairs first changes no bit; every other particle meets its pairs in list order.
+//! The maxima and finite flags that the barrier publishes come in two sets used in turn, so a
+//! thread that runs ahead into its close does not overwrite what a slower one is still reading. With a top wall, whose force sums every thread's cross pairs, a full
 //! barrier follows the pair pass.
 //!
 //! A piece of at least [`CLOSE_IN_SWEEP_FROM`] particles (more than a core's L2 holds) does
