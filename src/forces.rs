@@ -18,11 +18,14 @@
 //! Layout for speed: the pair pass reads one 64-byte [`Kinematics`] record per particle (one
 //! cache line instead of six arrays), works in stack blocks of [`BLOCK`] pairs (geometry,
 //! then a straight-line kernel over the block that vectorises, then the scatter), and leaves
-//! the rare Coulomb rescale (three divisions and a square root) to an exact scalar pass over
-//! the few pairs that may slide. On AVX2 builds (`target-cpu=native` here) the `lanes` module
-//! does the geometry and the kernel four pairs at a time in 256-bit registers, reading the
-//! records directly (a 4 x 4 transpose instead of the block's input arrays); it performs the
-//! same IEEE operations in the same order, so its bits are those of the generic kernel.
+//! the rare Coulomb rescale (three divisions and a square root) to an exact pass over the few
+//! pairs that may slide. On AVX2 builds (`target-cpu=native` here) the `lanes` module does the
+//! geometry and the kernel four pairs at a time in 256-bit registers, reading the records
+//! directly (a 4 x 4 transpose instead of the block's input arrays), and the exact pass four
+//! flagged pairs at a time; it performs the same IEEE operations in the same order, so its bits
+//! are those of the generic kernels. (An AVX-512 form of the kernel, eight pairs a register,
+//! gave the same bits but a 9 % slower pass on the development machine: the square roots and
+//! divisions, which take the same time per lane at either width, bound it.)
 //! Per-pair results ([`PairOutput`]) are recorded only when asked (the last step of a run,
 //! before measurements).
 
@@ -740,9 +743,32 @@ pub fn pair_piece_in<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &
         }
         let bs = &mut springs[start..end];
         frictional_block(c, kin, b, &block, bs);
-        // 3: the pairs that may slide through the exact kernel (rare), then every result onto
-        // its particles (and the record)
+        // 3: the pairs that may slide through the exact kernel (rare: about one group of four
+        // in ten has one), then every result onto its particles (and the record)
         let mut flagged = b.check_bits;
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+        while flagged != 0 {
+            // four flagged pairs at a time, the last one repeated to fill a group (it then
+            // writes the same results twice)
+            let mut us = [0usize; lanes::WIDTH];
+            for l in 0..lanes::WIDTH {
+                us[l] = if flagged != 0 { flagged.trailing_zeros() as usize } else { us[l - 1] };
+                flagged &= flagged.wrapping_sub(1);
+            }
+            // SAFETY: AVX2 builds only; the positions are the block's
+            let sliding = unsafe {
+                if c.advance_history {
+                    lanes::exact_group::<true, T>(c, kin, b, us, &block, bs)
+                } else {
+                    lanes::exact_group::<false, T>(c, kin, b, us, &block, bs)
+                }
+            };
+            for (l, &u) in us.iter().enumerate() {
+                if sliding >> l & 1 == 0 {
+                    b.check_bits &= !(1 << u);
+                }
+            }
+        }
         while flagged != 0 {
             let u = flagged.trailing_zeros() as usize;
             flagged &= flagged - 1;
@@ -1001,6 +1027,72 @@ mod lanes {
         let rsq = _mm256_add_pd(_mm256_mul_pd(g.dx, g.dx), _mm256_mul_pd(g.dy, g.dy));
         let cut = _mm256_add_pd(_mm256_add_pd(g.rad_i, g.rad_j), _mm256_set1_pd(skin));
         _mm256_movemask_pd(_mm256_cmp_pd(rsq, _mm256_mul_pd(cut, cut), _CMP_LT_OQ))
+    }
+
+    /// [`contact::frictional`] on the four pairs at block positions `us` (touching ones, their
+    /// springs as they were): lane by lane its operations, so its bits. Writes their results
+    /// and springs; returns the sliding ones as bits l of `us[l]`.
+    #[inline(always)]
+    pub unsafe fn exact_group<const ADVANCE: bool, T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut Block, us: [usize; 4], pairs: &PairSet<T>, springs: &mut [[f64; 2]]) -> i32 {
+        let (add, sub, mul, div) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b), |a, b| _mm256_div_pd(a, b));
+        let splat = |v: f64| _mm256_set1_pd(v);
+        let (i, j) = (us.map(|u| pairs.i[u]), us.map(|u| pairs.j[u]));
+        let (imx, imy) = (us.map(|u| pairs.image_x[u]), us.map(|u| pairs.image_y[u]));
+        let Geometry { dx, dy, dvx, dvy, wi, wj, rad_i, rad_j } = geometry(c, kin, &i, &j, &imx, &imy);
+        let s0 = _mm256_set_pd(springs[us[3]][0], springs[us[2]][0], springs[us[1]][0], springs[us[0]][0]);
+        let s1 = _mm256_set_pd(springs[us[3]][1], springs[us[2]][1], springs[us[1]][1], springs[us[0]][1]);
+        let ContactLaw { kn, kt, gamma_n, gamma_t, mu } = c.law;
+        let sign = splat(-0.0);
+        let neg = |a| _mm256_xor_pd(a, sign);
+        let rsq = add(mul(dx, dx), mul(dy, dy));
+        let radsum = add(rad_i, rad_j);
+        let r = _mm256_sqrt_pd(rsq);
+        let rinv = div(splat(1.0), r);
+        let rsqinv = div(splat(1.0), rsq);
+        let vnnr = add(mul(dvx, dx), mul(dvy, dy));
+        let vt1 = sub(dvx, mul(mul(dx, vnnr), rsqinv));
+        let vt2 = sub(dvy, mul(mul(dy, vnnr), rsqinv));
+        let wr3 = mul(add(mul(rad_i, wi), mul(rad_j, wj)), rinv);
+        let damp = mul(mul(splat(gamma_n), vnnr), rsqinv);
+        let ccel = sub(mul(mul(splat(kn), sub(radsum, r)), rinv), damp);
+        let vtr1 = add(vt1, mul(dy, wr3));
+        let vtr2 = sub(vt2, mul(dx, wr3));
+        let (mut a0, mut a1) = (s0, s1);
+        if ADVANCE {
+            a0 = add(a0, mul(vtr1, splat(c.dt)));
+            a1 = add(a1, mul(vtr2, splat(c.dt)));
+        }
+        let shr2 = add(mul(a0, a0), mul(a1, a1));
+        let rsht = mul(add(mul(a0, dx), mul(a1, dy)), rsqinv);
+        if ADVANCE {
+            a0 = sub(a0, mul(rsht, dx));
+            a1 = sub(a1, mul(rsht, dy));
+        }
+        let fs1 = neg(add(mul(splat(kt), a0), mul(splat(gamma_t), vtr1)));
+        let fs2 = neg(add(mul(splat(kt), a1), mul(splat(gamma_t), vtr2)));
+        let fs = _mm256_sqrt_pd(add(mul(fs1, fs1), mul(fs2, fs2)));
+        let fnorm = mul(splat(mu), _mm256_andnot_pd(sign, mul(ccel, r)));
+        let sliding = _mm256_cmp_pd(fs, fnorm, _CMP_GT_OQ);
+        let has_spring = _mm256_cmp_pd(shr2, splat(0.0), _CMP_NEQ_UQ);
+        let scale = div(fnorm, fs);
+        let g1 = div(mul(splat(gamma_t), vtr1), splat(kt));
+        let g2 = div(mul(splat(gamma_t), vtr2), splat(kt));
+        let rescale = _mm256_and_pd(sliding, has_spring);
+        let n0 = _mm256_blendv_pd(a0, sub(mul(scale, add(a0, g1)), g1), rescale);
+        let n1 = _mm256_blendv_pd(a1, sub(mul(scale, add(a1, g2)), g2), rescale);
+        // rescaled, zero (sliding without a spring) or as they were
+        let limited = |f| _mm256_blendv_pd(_mm256_blendv_pd(f, splat(0.0), sliding), mul(f, scale), rescale);
+        let (fs1, fs2) = (limited(fs1), limited(fs2));
+        let tor3 = mul(rinv, sub(mul(dx, fs2), mul(dy, fs1)));
+        let mut out = [[0.0f64; 4]; 6];
+        for (o, v) in out.iter_mut().zip([add(mul(dx, ccel), fs1), add(mul(dy, ccel), fs2), mul(neg(rad_i), tor3), mul(neg(rad_j), tor3), n0, n1]) {
+            _mm256_storeu_pd(o.as_mut_ptr(), v);
+        }
+        for (l, &u) in us.iter().enumerate() {
+            (b.fx[u], b.fy[u], b.ti[u], b.tj[u]) = (out[0][l], out[1][l], out[2][l], out[3][l]);
+            springs[u] = [out[4][l], out[5][l]];
+        }
+        _mm256_movemask_pd(sliding)
     }
 
     /// Steps 1 and 2 of [`super::frictional_block`] for the pairs [u, u + 4) of the block.
@@ -1363,8 +1455,10 @@ mod tests {
     /// Both kernels, the AVX2 register groups and the generic block kernel, on one block of
     /// random pairs (overlapping and apart, across images, springs from zero to far beyond the
     /// Coulomb cone, one pair at zero distance): the same bits, NaNs alike.
-    #[test]
-    fn register_groups_give_the_generic_kernels_bits() {
+    /// A block of random pairs among 40 records: records, i, j, image numbers, springs.
+    type Sample = (Vec<Kinematics>, Vec<u32>, Vec<u32>, Vec<f64>, Vec<f64>, Vec<[f64; 2]>);
+
+    fn sample_block() -> Sample {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let n = 40;
@@ -1385,10 +1479,28 @@ mod tests {
         let imx: Vec<f64> = (0..BLOCK).map(|_| image(&mut rng)).collect();
         let imy: Vec<f64> = (0..BLOCK).map(|_| image(&mut rng)).collect();
         let springs: Vec<[f64; 2]> = (0..BLOCK).map(|u| if u % 5 == 0 { [0.0, 0.0] } else { [rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5)] }).collect();
+        (kin, i, j, imx, imy, springs)
+    }
+
+    fn same(a: f64, b: f64) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+    }
+
+    /// The paper's law (unit constants, mu = 2) and one whose constants round in every product.
+    fn laws() -> [ContactLaw; 2] {
+        [ContactLaw::default(), ContactLaw { kn: 1.3, kt: 0.37, gamma_n: 0.7, gamma_t: 0.45, mu: 0.6 }]
+    }
+
+    fn context(law: ContactLaw, advance_history: bool) -> PairContext<'static> {
+        PairContext { i: &[], j: &[], image_x: &[], image_y: &[], lx: 2.5, ly: 2.5, offset: 0.4, vjump: 0.05, law, dt: 0.05, advance_history }
+    }
+
+    #[test]
+    fn register_groups_give_the_generic_kernels_bits() {
+        let (kin, i, j, imx, imy, springs) = sample_block();
         let pairs = PairSet { i: &i, j: &j, image_x: &imx, image_y: &imy, code: &[], index: None };
-        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
-        for advance in [true, false] {
-            let c = PairContext { i: &[], j: &[], image_x: &[], image_y: &[], lx: 2.5, ly: 2.5, offset: 0.4, vjump: 0.05, law: ContactLaw::default(), dt: 0.05, advance_history: advance };
+        for (law, advance) in laws().into_iter().flat_map(|law| [(law, true), (law, false)]) {
+            let c = context(law, advance);
             // the register groups, with the list's f64 image numbers and the candidates' i8 codes
             fn groups<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &PairSet<T>, springs: &[[f64; 2]]) -> (Block, Vec<[f64; 2]>) {
                 let (mut block, mut springs) = (Block::new(), springs.to_vec());
@@ -1443,6 +1555,59 @@ mod tests {
             assert!(count(&|u| generic.touching[u] && !generic.check[u]) > 0, "no sticking pair");
             assert!(count(&|u| !generic.touching[u]) > 0, "no pair apart");
             assert!(count(&|u| generic.check[u]) > 0, "no pair flagged for the exact kernel");
+        }
+    }
+
+    /// The exact kernel four pairs at a time ([`lanes::exact_group`]) against
+    /// [`contact::frictional`] on every touching pair of a random block (the coincident pair,
+    /// sticking, sliding with and without a spring; groups padded by repeating a pair): the same
+    /// bits, NaNs alike, and the same sliding flags.
+    #[test]
+    fn exact_groups_give_the_exact_kernels_bits() {
+        let (kin, i, j, imx, imy, springs) = sample_block();
+        let pairs = PairSet { i: &i, j: &j, image_x: &imx, image_y: &imy, code: &[], index: None };
+        for (law, advance) in laws().into_iter().flat_map(|law| [(law, true), (law, false)]) {
+            let c = context(law, advance);
+            let touches = |u: usize| {
+                let p = pair_input(&c, &kin, i[u], j[u], imx[u], imy[u]);
+                let radsum = p.radius_i + p.radius_j;
+                !(p.dx * p.dx + p.dy * p.dy >= radsum * radsum)
+            };
+            let touching: Vec<usize> = (0..BLOCK).filter(|&u| touches(u)).collect();
+            let (mut block, mut lanes_springs) = (Block::new(), springs.clone());
+            let mut sliding = vec![false; BLOCK];
+            for group in touching.chunks(lanes::WIDTH) {
+                let us: [usize; lanes::WIDTH] = std::array::from_fn(|l| group[l.min(group.len() - 1)]);
+                // SAFETY: AVX2 is enabled (cfg); no other thread touches the records
+                let bits = unsafe {
+                    if advance {
+                        lanes::exact_group::<true, f64>(&c, &kin, &mut block, us, &pairs, &mut lanes_springs)
+                    } else {
+                        lanes::exact_group::<false, f64>(&c, &kin, &mut block, us, &pairs, &mut lanes_springs)
+                    }
+                };
+                us.iter().enumerate().for_each(|(l, &u)| sliding[u] = bits >> l & 1 != 0);
+            }
+            let (mut cases, mut checked) = ([0usize; 3], 0);
+            for u in 0..BLOCK {
+                let p = pair_input(&c, &kin, i[u], j[u], imx[u], imy[u]);
+                let mut spring = springs[u];
+                let o = contact::frictional(&c.law, &p, &mut spring, c.dt, advance);
+                if !o.touching {
+                    continue;
+                }
+                checked += 1;
+                assert!(touching.contains(&u), "pair {u} touches");
+                assert_eq!(sliding[u], o.sliding, "sliding flag of pair {u}");
+                for (name, a, b) in [("fx", block.fx[u], o.fx), ("fy", block.fy[u], o.fy), ("ti", block.ti[u], o.torque_i), ("tj", block.tj[u], o.torque_j), ("s0", lanes_springs[u][0], spring[0]), ("s1", lanes_springs[u][1], spring[1])] {
+                    assert!(same(a, b), "{name} of pair {u}: {a:e} against {b:e}");
+                }
+                // sticking; sliding, the spring rescaled; sliding without a spring (zero force)
+                let without_spring = !advance && springs[u] == [0.0, 0.0];
+                cases[if !o.sliding { 0 } else if without_spring { 2 } else { 1 }] += 1;
+            }
+            assert_eq!(checked, touching.len(), "the touching pairs");
+            assert!(cases[0] > 0 && cases[1] > 0 && (advance || cases[2] > 0), "every case ({law:?}, advance {advance}): {cases:?}");
         }
     }
 }
