@@ -644,14 +644,8 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
     // a block's test first (vectorised, no store), then its candidates copied by their bits: a
     // branch per pair on the test would be mispredicted for about one pair in four
     // the range's pair q as candidate number `at`
-    let copy = |out: &mut CandidatePairs, at: usize, q: usize, springs: &[[f64; 2]]| {
-        (out.index[at], out.i[at], out.j[at]) = (q as u32, li[q], lj[q]);
-        (out.image_x[at], out.image_y[at]) = (image_code(imx[q]), image_code(imy[q]));
-        out.spring[at] = springs[q];
-        if with_code {
-            out.code[at] = code[q];
-        }
-    };
+    let source = Source { i: li, j: lj, image_x: imx, image_y: imy, code };
+    let copy = |out: &mut CandidatePairs, at: usize, q: usize, springs: &[[f64; 2]]| source.copy(out, at, q, springs);
     let mut len = 0;
     out.crossing.clear();
     for start in (0..k).step_by(BLOCK) {
@@ -687,6 +681,29 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
     }
     out.crossing = crossing;
     (out.len, out.coded) = (len, with_code);
+}
+
+/// The list's pairs of a choice ([`contact_candidates`]), and their halo codes (or none).
+struct Source<'a> {
+    i: &'a [u32],
+    j: &'a [u32],
+    image_x: &'a [f64],
+    image_y: &'a [f64],
+    code: &'a [[u32; 2]],
+}
+
+impl Source<'_> {
+    /// The pair q as candidate number `at` (a call per candidate: inlined, it costs a few
+    /// stores instead of a call).
+    #[inline(always)]
+    fn copy(&self, out: &mut CandidatePairs, at: usize, q: usize, springs: &[[f64; 2]]) {
+        (out.index[at], out.i[at], out.j[at]) = (q as u32, self.i[q], self.j[q]);
+        (out.image_x[at], out.image_y[at]) = (image_code(self.image_x[q]), image_code(self.image_y[q]));
+        out.spring[at] = springs[q];
+        if !self.code.is_empty() {
+            out.code[at] = self.code[q];
+        }
+    }
 }
 
 /// On AVX2 builds, `$group` for u = 0, 4, 8, ... over the whole groups of four among the first
