@@ -1032,6 +1032,7 @@ mod lanes {
     }
 
     /// Four pairs' geometry, lane by lane the operations of [`super::pair_input`].
+    #[derive(Clone, Copy)]
     struct Geometry {
         dx: __m256d,
         dy: __m256d,
@@ -1123,18 +1124,30 @@ mod lanes {
         grouped
     }
 
-    /// [`contact::frictional`] on the four pairs at block positions `us` (touching ones, their
-    /// springs as they were): lane by lane its operations, so its bits. Writes their results
-    /// and springs; returns the sliding ones as bits l of `us[l]`.
+    /// The kernel of four pairs up to the Coulomb test, shared by [`sticking_group`] and
+    /// [`exact_group`]: the operations of [`contact::frictional`] in its order.
+    struct Stick {
+        rsq: __m256d,
+        radsum: __m256d,
+        rinv: __m256d,
+        ccel: __m256d,
+        vtr1: __m256d,
+        vtr2: __m256d,
+        /// The spring, advanced and projected.
+        a0: __m256d,
+        a1: __m256d,
+        /// Its squared length after the advance, before the projection (LAMMPS's shrmag^2).
+        shr2: __m256d,
+        fs1: __m256d,
+        fs2: __m256d,
+        fnorm: __m256d,
+    }
+
     #[inline(always)]
-    pub unsafe fn exact_group<const ADVANCE: bool, T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut Block, us: [usize; 4], pairs: &PairSet<T>, springs: &mut [[f64; 2]]) -> i32 {
+    unsafe fn stick<const ADVANCE: bool>(c: &PairContext, g: &Geometry, s0: __m256d, s1: __m256d) -> Stick {
         let (add, sub, mul, div) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b), |a, b| _mm256_div_pd(a, b));
         let splat = |v: f64| _mm256_set1_pd(v);
-        let (i, j) = (us.map(|u| pairs.i[u]), us.map(|u| pairs.j[u]));
-        let (imx, imy) = (us.map(|u| pairs.image_x[u]), us.map(|u| pairs.image_y[u]));
-        let Geometry { dx, dy, dvx, dvy, wi, wj, rad_i, rad_j } = geometry(c, kin, &i, &j, &imx, &imy);
-        let s0 = _mm256_set_pd(springs[us[3]][0], springs[us[2]][0], springs[us[1]][0], springs[us[0]][0]);
-        let s1 = _mm256_set_pd(springs[us[3]][1], springs[us[2]][1], springs[us[1]][1], springs[us[0]][1]);
+        let Geometry { dx, dy, dvx, dvy, wi, wj, rad_i, rad_j } = *g;
         let ContactLaw { kn, kt, gamma_n, gamma_t, mu } = c.law;
         let sign = splat(-0.0);
         let neg = |a| _mm256_xor_pd(a, sign);
@@ -1164,8 +1177,26 @@ mod lanes {
         }
         let fs1 = neg(add(mul(splat(kt), a0), mul(splat(gamma_t), vtr1)));
         let fs2 = neg(add(mul(splat(kt), a1), mul(splat(gamma_t), vtr2)));
-        let fs = _mm256_sqrt_pd(add(mul(fs1, fs1), mul(fs2, fs2)));
         let fnorm = mul(splat(mu), _mm256_andnot_pd(sign, mul(ccel, r)));
+        Stick { rsq, radsum, rinv, ccel, vtr1, vtr2, a0, a1, shr2, fs1, fs2, fnorm }
+    }
+
+    /// [`contact::frictional`] on the four pairs at block positions `us` (touching ones, their
+    /// springs as they were): lane by lane its operations, so its bits. Writes their results
+    /// and springs; returns the sliding ones as bits l of `us[l]`.
+    #[inline(always)]
+    pub unsafe fn exact_group<const ADVANCE: bool, T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut Block, us: [usize; 4], pairs: &PairSet<T>, springs: &mut [[f64; 2]]) -> i32 {
+        let (add, sub, mul, div) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b), |a, b| _mm256_div_pd(a, b));
+        let splat = |v: f64| _mm256_set1_pd(v);
+        let (i, j) = (us.map(|u| pairs.i[u]), us.map(|u| pairs.j[u]));
+        let (imx, imy) = (us.map(|u| pairs.image_x[u]), us.map(|u| pairs.image_y[u]));
+        let g = geometry(c, kin, &i, &j, &imx, &imy);
+        let s0 = _mm256_set_pd(springs[us[3]][0], springs[us[2]][0], springs[us[1]][0], springs[us[0]][0]);
+        let s1 = _mm256_set_pd(springs[us[3]][1], springs[us[2]][1], springs[us[1]][1], springs[us[0]][1]);
+        let Stick { rinv, ccel, vtr1, vtr2, a0, a1, shr2, fs1, fs2, fnorm, .. } = stick::<ADVANCE>(c, &g, s0, s1);
+        let (Geometry { dx, dy, rad_i, rad_j, .. }, ContactLaw { kt, gamma_t, .. }) = (g, c.law);
+        let neg = |a| _mm256_xor_pd(a, splat(-0.0));
+        let fs = _mm256_sqrt_pd(add(mul(fs1, fs1), mul(fs2, fs2)));
         let sliding = _mm256_cmp_pd(fs, fnorm, _CMP_GT_OQ);
         let has_spring = _mm256_cmp_pd(shr2, splat(0.0), _CMP_NEQ_UQ);
         let scale = div(fnorm, fs);
@@ -1195,9 +1226,9 @@ mod lanes {
         let (i, j) = (&pairs.i[u..u + WIDTH], &pairs.j[u..u + WIDTH]);
         let (imx, imy) = (&pairs.image_x[u..u + WIDTH], &pairs.image_y[u..u + WIDTH]);
         let springs = &mut springs[u..u + WIDTH];
-        let (add, sub, mul, div) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b), |a, b| _mm256_div_pd(a, b));
+        let (add, sub, mul) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b));
         let splat = |v: f64| _mm256_set1_pd(v);
-        let Geometry { dx, dy, dvx, dvy, wi, wj, rad_i, rad_j } = geometry(c, kin, i, j, imx, imy);
+        let g = geometry(c, kin, i, j, imx, imy);
         // the springs (s0, s1) of the four pairs, de-interleaved
         let sp = springs.as_mut_ptr().cast::<f64>();
         let (l0, l1) = (_mm256_loadu_pd(sp), _mm256_loadu_pd(sp.add(4)));
@@ -1206,36 +1237,10 @@ mod lanes {
         let s1 = _mm256_permute4x64_pd(_mm256_unpackhi_pd(l0, l1), SWAP_MIDDLE);
 
         // the kernel, operation for operation as sticking_kernel
-        let ContactLaw { kn, kt, gamma_n, gamma_t, mu } = c.law;
-        let sign = splat(-0.0);
-        let neg = |a| _mm256_xor_pd(a, sign);
-        let rsq = add(mul(dx, dx), mul(dy, dy));
-        let radsum = add(rad_i, rad_j);
+        let Stick { rsq, radsum, rinv, ccel, a0, a1, fs1, fs2, fnorm, .. } = stick::<ADVANCE>(c, &g, s0, s1);
+        let Geometry { dx, dy, rad_i, rad_j, .. } = g;
+        let neg = |a| _mm256_xor_pd(a, splat(-0.0));
         let touching = _mm256_cmp_pd(rsq, mul(radsum, radsum), _CMP_NGE_UQ);
-        let r = _mm256_sqrt_pd(rsq);
-        let rinv = div(splat(1.0), r);
-        let rsqinv = div(splat(1.0), rsq);
-        let vnnr = add(mul(dvx, dx), mul(dvy, dy));
-        let vt1 = sub(dvx, mul(mul(dx, vnnr), rsqinv));
-        let vt2 = sub(dvy, mul(mul(dy, vnnr), rsqinv));
-        let wr3 = mul(add(mul(rad_i, wi), mul(rad_j, wj)), rinv);
-        let damp = mul(mul(splat(gamma_n), vnnr), rsqinv);
-        let ccel = sub(mul(mul(splat(kn), sub(radsum, r)), rinv), damp);
-        let vtr1 = add(vt1, mul(dy, wr3));
-        let vtr2 = sub(vt2, mul(dx, wr3));
-        let (mut a0, mut a1) = (s0, s1);
-        if ADVANCE {
-            a0 = add(a0, mul(vtr1, splat(c.dt)));
-            a1 = add(a1, mul(vtr2, splat(c.dt)));
-        }
-        let rsht = mul(add(mul(a0, dx), mul(a1, dy)), rsqinv);
-        if ADVANCE {
-            a0 = sub(a0, mul(rsht, dx));
-            a1 = sub(a1, mul(rsht, dy));
-        }
-        let fs1 = neg(add(mul(splat(kt), a0), mul(splat(gamma_t), vtr1)));
-        let fs2 = neg(add(mul(splat(kt), a1), mul(splat(gamma_t), vtr2)));
-        let fnorm = mul(splat(mu), _mm256_andnot_pd(sign, mul(ccel, r)));
         let limit = mul(mul(fnorm, fnorm), splat(STICK_MARGIN));
         let below = _mm256_cmp_pd(add(mul(fs1, fs1), mul(fs2, fs2)), limit, _CMP_LT_OQ);
         let sticks = _mm256_and_pd(below, _mm256_cmp_pd(limit, splat(f64::MIN_POSITIVE), _CMP_GE_OQ));
