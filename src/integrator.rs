@@ -81,10 +81,8 @@ pub fn open_piece(p: &mut ParticlePiece, dt: f64, opening: &Opening, kin: &[Kine
 /// after the halo sums) and, with `next`, the opening of the next step ([`open_piece`]) in the
 /// same pass: the same operations on each particle in the same order, one pass over the arrays
 /// instead of two. Returns whether every velocity and spin is finite after the close, and the
-/// next step's displacements (`None` without `next`). It reads the pair pass's sums
-/// ([`crate::forces::ForceTorque`]): with `next` it leaves them zeroed, ready for the next pair
-/// pass; without, the run ends and they go into the particles' force and torque arrays (which
-/// a run's opening reads, [`open_piece`], and so do measurements and output).
+/// next step's displacements (`None` without `next`). With `next` the forces and torques are
+/// left zeroed, ready for the next pair pass.
 pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: &[Kinematics]) -> (bool, Option<Displacements>) {
     let k = p.len();
     if let Some(&Opening { list: Some(list), candidates: Some(candidates) }) = next {

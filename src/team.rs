@@ -337,7 +337,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             let moved = integrator::open_piece(&mut piece, dt, &opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o))), kin);
             (boxes, Some(moved))
         };
-        // the pass sums are zeroed by the close of the step before (not at the region's start)
+        // the forces are zeroed by the close of the step before (not at the region's start)
         let mut forces_zeroed = false;
         // the set of maxima and flags this step's barrier publishes
         let mut turn = 0;
