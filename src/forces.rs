@@ -26,13 +26,8 @@
 //! are those of the generic kernels. (An AVX-512 form of the kernel, eight pairs a register,
 //! gave the same bits but a 9 % slower pass on the development machine: the square roots and
 //! divisions, which take the same time per lane at either width, bound it.)
-//! The scatter adds a pair's result onto each particle's [`ForceTorque`] (x, y, torque in one
-//! 32-byte vector: one load, add and store per side instead of three); the close of the step
-//! takes them as three arrays ([`take_forces`]), a run's end stores them into the particles'
-//! force arrays. Measured on the race's scene, in turns with the three-array scatter (6 pairs
-//! each): 1.027x on one thread and 1.025x on two (medians); the pass got 10 µs faster and the
-//! close 6.5 µs slower. Per-pair results ([`PairOutput`]) are recorded only when asked (the
-//! last step of a run, before measurements).
+//! Per-pair results ([`PairOutput`]) are recorded only when asked (the last step of a run,
+//! before measurements).
 
 use crate::boundary::LeesEdwards;
 use crate::contact::{self, ContactLaw, PairInput, PairOutput};
@@ -152,8 +147,6 @@ impl Kinematics {
 #[derive(Clone, Debug, Default)]
 pub struct PairWork {
     pub kin: Vec<Kinematics>,
-    /// Each particle's pair-pass sums ([`ForceTorque`]).
-    pub force: Vec<ForceTorque>,
     pub targets: Targets,
     /// The kick factors of the current run (see [`ParticlePiece::set_kick_factors`]).
     pub kick: Vec<[f64; 2]>,
@@ -177,11 +170,10 @@ impl PairWork {
     /// Size the kinematics records for n particles.
     pub fn resize(&mut self, n: usize) {
         self.kin.resize_with(n, Kinematics::default);
-        self.force.resize(n, ForceTorque::default());
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.kin.capacity() * std::mem::size_of::<Kinematics>() + self.force.capacity() * std::mem::size_of::<ForceTorque>() + self.targets.heap_bytes() + self.kick.capacity() * 16
+        self.kin.capacity() * std::mem::size_of::<Kinematics>() + self.targets.heap_bytes() + self.kick.capacity() * 16
             + (self.contact.x.capacity() + self.contact.y.capacity()) * 8
             + self.contact.lists.iter().map(CandidatePairs::heap_bytes).sum::<usize>()
     }
@@ -496,34 +488,13 @@ impl Block {
     }
 }
 
-/// A particle's force (x, y) and torque as the pair pass sums them, in one 32-byte vector (the
-/// fourth lane stays zero): adding a pair's result onto a particle is one vector load, add and
-/// store instead of three of each, with each lane's IEEE sum as in separate arrays. The
-/// integrator's close reads them ([`crate::integrator::close_and_open`]); the particles' force
-/// arrays get them at the end of a run.
-#[repr(C, align(32))]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ForceTorque(pub [f64; 4]);
-
-/// Move pass sums into force, torque arrays (at least as long) and zero them for the next pass.
-#[inline(always)]
-pub fn take_forces(force: &mut [ForceTorque], fx: &mut [f64], fy: &mut [f64], tq: &mut [f64]) {
-    // SAFETY: AVX2 builds only; the lengths are checked
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-    let from = unsafe { lanes::take_forces(force, fx, fy, tq) };
-    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
-    let from = 0;
-    for (q, f) in force.iter_mut().enumerate().skip(from) {
-        [fx[q], fy[q], tq[q], _] = f.0;
-        *f = ForceTorque::default();
-    }
-}
-
-/// Where a pair pass adds its results: the sums of the particles [base, base + len) (the
-/// calling thread's piece), and the halo slots.
+/// Where a pair pass adds its results: the force and torque arrays of the particles
+/// [base, base + len) (the calling thread's piece), and the halo slots.
 pub struct Accumulator<'a> {
     pub base: usize,
-    pub force: &'a mut [ForceTorque],
+    pub fx: &'a mut [f64],
+    pub fy: &'a mut [f64],
+    pub torque: &'a mut [f64],
     pub slots: &'a [SharedF64],
     /// Where the x forces of the pairs across the top wall go (the stress protocol), if any.
     pub wall: Option<WallTap<'a>>,
@@ -555,10 +526,10 @@ impl Accumulator<'_> {
     #[inline(always)]
     fn add(&mut self, target: u32, fx: f64, fy: f64, torque: f64) {
         if target & SLOT == 0 {
-            let f = &mut self.force[target as usize].0;
-            f[0] += fx;
-            f[1] += fy;
-            f[2] += torque;
+            let t = target as usize;
+            self.fx[t] += fx;
+            self.fy[t] += fy;
+            self.torque[t] += torque;
         } else {
             let s = 3 * (target & !SLOT) as usize;
             let s = &self.slots[s..s + 3];
@@ -593,19 +564,17 @@ impl Accumulator<'_> {
             }
             return;
         }
-        let force = &mut *self.force;
+        let n = self.fx.len();
+        let (fx, fy, tq) = (&mut self.fx[..n], &mut self.fy[..n], &mut self.torque[..n]);
         let base = self.base;
-        // SAFETY: AVX2 builds only; every target is checked against the piece
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-        let from = unsafe { lanes::add_groups(force, base, b, i, j) };
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
-        let from = 0;
-        for u in from..len {
+        for u in 0..len {
             let (a, c) = (i[u] as usize - base, j[u] as usize - base);
-            let f = &mut force[a].0;
-            (f[0], f[1], f[2]) = (f[0] + b.fx[u], f[1] + b.fy[u], f[2] + b.ti[u]);
-            let f = &mut force[c].0;
-            (f[0], f[1], f[2]) = (f[0] + -b.fx[u], f[1] + -b.fy[u], f[2] + b.tj[u]);
+            fx[a] += b.fx[u];
+            fy[a] += b.fy[u];
+            tq[a] += b.ti[u];
+            fx[c] += -b.fx[u];
+            fy[c] += -b.fy[u];
+            tq[c] += b.tj[u];
         }
     }
 
@@ -635,7 +604,7 @@ impl Accumulator<'_> {
 #[allow(clippy::too_many_arguments)]
 pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<usize>, skin: f64, springs: &mut [[f64; 2]], code: &[[u32; 2]], acc: &mut Accumulator, out: &mut CandidatePairs) {
     // a pair whose j lies beyond the accumulator's particles crosses to a higher piece
-    let piece_end = (acc.base + acc.force.len()) as u32;
+    let piece_end = (acc.base + acc.fx.len()) as u32;
     let k = range.len();
     let springs = &mut springs[..k];
     let (li, lj, imx, imy) = (&c.i[range.clone()], &c.j[range.clone()], &c.image_x[range.clone()], &c.image_y[range]);
@@ -1078,52 +1047,6 @@ mod lanes {
         _mm256_movemask_pd(_mm256_cmp_pd(rsq, _mm256_mul_pd(cut, cut), _CMP_LT_OQ))
     }
 
-    /// [`super::take_forces`] for the whole groups of four sums (a 4 x 4 transpose each);
-    /// returns how many it moved.
-    #[inline(always)]
-    pub unsafe fn take_forces(force: &mut [super::ForceTorque], fx: &mut [f64], fy: &mut [f64], tq: &mut [f64]) -> usize {
-        let k = force.len();
-        let (fx, fy, tq) = (&mut fx[..k], &mut fy[..k], &mut tq[..k]);
-        let grouped = k / WIDTH * WIDTH;
-        for q in (0..grouped).step_by(WIDTH) {
-            let sums = &mut force[q..q + WIDTH];
-            let [x, y, t, _] = transpose(std::array::from_fn(|l| _mm256_load_pd(sums[l].0.as_ptr())));
-            _mm256_storeu_pd(fx[q..q + WIDTH].as_mut_ptr(), x);
-            _mm256_storeu_pd(fy[q..q + WIDTH].as_mut_ptr(), y);
-            _mm256_storeu_pd(tq[q..q + WIDTH].as_mut_ptr(), t);
-            for f in sums {
-                _mm256_store_pd(f.0.as_mut_ptr(), _mm256_setzero_pd());
-            }
-        }
-        grouped
-    }
-
-    /// The straight scatter of [`super::Accumulator::add_block`] for the block's whole groups of
-    /// four pairs, in pair order: onto i (x - base) (F, t_i) and onto j (-F, t_j), each one vector
-    /// add (lanes: x, y, torque, and +0 + +0 in the fourth). Returns the pairs done.
-    #[inline(always)]
-    pub unsafe fn add_groups(force: &mut [super::ForceTorque], base: usize, b: &Block, i: &[u32], j: &[u32]) -> usize {
-        let len = i.len().min(j.len()).min(super::BLOCK);
-        let grouped = len / WIDTH * WIDTH;
-        let zero = _mm256_setzero_pd();
-        // -F on j: the sign of x and y flipped (a negation, as -b.fx)
-        let flip = _mm256_set_pd(0.0, 0.0, -0.0, -0.0);
-        for u in (0..grouped).step_by(WIDTH) {
-            let load = |a: &[f64; super::BLOCK]| _mm256_loadu_pd(a[u..u + WIDTH].as_ptr());
-            let (fx, fy) = (load(&b.fx), load(&b.fy));
-            let on_i = transpose([fx, fy, load(&b.ti), zero]);
-            let on_j = transpose([fx, fy, load(&b.tj), zero]);
-            for l in 0..WIDTH {
-                let (a, c) = (i[u + l] as usize - base, j[u + l] as usize - base);
-                let fa = force[a].0.as_mut_ptr();
-                _mm256_store_pd(fa, _mm256_add_pd(_mm256_load_pd(fa), on_i[l]));
-                let fc = force[c].0.as_mut_ptr();
-                _mm256_store_pd(fc, _mm256_add_pd(_mm256_load_pd(fc), _mm256_xor_pd(on_j[l], flip)));
-            }
-        }
-        grouped
-    }
-
     /// The kernel of four pairs up to the Coulomb test, shared by [`sticking_group`] and
     /// [`exact_group`]: the operations of [`contact::frictional`] in its order.
     struct Stick {
@@ -1306,8 +1229,6 @@ pub struct ParticlePiece<'a> {
     pub fx: &'a mut [f64],
     pub fy: &'a mut [f64],
     pub torque: &'a mut [f64],
-    /// The pair pass's sums for the piece ([`ForceTorque`]); empty where no pass runs.
-    pub force: &'a mut [ForceTorque],
     pub mass: &'a [f64],
     pub inertia_factor: &'a [f64],
     pub radius: &'a [f64],
@@ -1330,7 +1251,6 @@ impl<'a> ParticlePiece<'a> {
             fx: &mut p.fx,
             fy: &mut p.fy,
             torque: &mut p.torque,
-            force: &mut [],
             mass: &p.mass,
             inertia_factor: &p.inertia_factor,
             radius: &p.radius,
@@ -1356,17 +1276,17 @@ impl<'a> ParticlePiece<'a> {
 
     /// A piece of no particles at index `base`.
     pub fn empty(base: usize) -> Self {
-        ParticlePiece { base, x: &mut [], y: &mut [], vx: &mut [], vy: &mut [], omega: &mut [], fx: &mut [], fy: &mut [], torque: &mut [], force: &mut [], mass: &[], inertia_factor: &[], radius: &[], role: &[], kick: &mut [] }
+        ParticlePiece { base, x: &mut [], y: &mut [], vx: &mut [], vy: &mut [], omega: &mut [], fx: &mut [], fy: &mut [], torque: &mut [], mass: &[], inertia_factor: &[], radius: &[], role: &[], kick: &mut [] }
     }
 
     /// Cut `p` into consecutive pieces of `len` particles (the last may be shorter), with
-    /// room for their kick factors and pass sums (`kick`, `force`: one per particle, or empty).
-    pub fn split(p: &'a mut Particles, len: usize, kick: &'a mut [[f64; 2]], force: &'a mut [ForceTorque]) -> Vec<Self> {
+    /// room for their kick factors (`kick`, one per particle, or empty).
+    pub fn split(p: &'a mut Particles, len: usize, kick: &'a mut [[f64; 2]]) -> Vec<Self> {
         let len = len.max(1);
         let n = p.len();
         let mut out = Vec::with_capacity(n.div_ceil(len));
         let mut rest = ParticlePiece::whole(p);
-        (rest.kick, rest.force) = (kick, force);
+        rest.kick = kick;
         while !rest.x.is_empty() {
             let k = len.min(rest.x.len());
             let (head, tail) = rest.split_at(k);
@@ -1391,11 +1311,9 @@ impl<'a> ParticlePiece<'a> {
         let (o0, o1) = self.role.split_at(k);
         let at = k.min(self.kick.len());
         let (k0, k1) = self.kick.split_at_mut(at);
-        let at = k.min(self.force.len());
-        let (s0, s1) = self.force.split_at_mut(at);
         (
-            ParticlePiece { base: self.base, x: x0, y: y0, vx: vx0, vy: vy0, omega: w0, fx: fx0, fy: fy0, torque: t0, force: s0, mass: m0, inertia_factor: i0, radius: r0, role: o0, kick: k0 },
-            ParticlePiece { base: self.base + k, x: x1, y: y1, vx: vx1, vy: vy1, omega: w1, fx: fx1, fy: fy1, torque: t1, force: s1, mass: m1, inertia_factor: i1, radius: r1, role: o1, kick: k1 },
+            ParticlePiece { base: self.base, x: x0, y: y0, vx: vx0, vy: vy0, omega: w0, fx: fx0, fy: fy0, torque: t0, mass: m0, inertia_factor: i0, radius: r0, role: o0, kick: k0 },
+            ParticlePiece { base: self.base + k, x: x1, y: y1, vx: vx1, vy: vy1, omega: w1, fx: fx1, fy: fy1, torque: t1, mass: m1, inertia_factor: i1, radius: r1, role: o1, kick: k1 },
         )
     }
 
@@ -1416,23 +1334,16 @@ impl<'a> ParticlePiece<'a> {
         }
     }
 
-    /// Zero this piece's pass sums (before a pair pass adds onto them).
+    /// Zero this piece's forces and torques (before a pair pass adds onto them).
     pub fn clear_forces(&mut self) {
-        self.force.fill(ForceTorque::default());
-    }
-
-    /// The pass sums into the particles' force and torque arrays (where a run ends).
-    pub fn store_forces(&mut self) {
-        let k = self.len();
-        let (fx, fy, tq, force) = (&mut self.fx[..k], &mut self.fy[..k], &mut self.torque[..k], &self.force[..k]);
-        for q in 0..k {
-            [fx[q], fy[q], tq[q], _] = force[q].0;
-        }
+        self.fx.fill(0.0);
+        self.fy.fill(0.0);
+        self.torque.fill(0.0);
     }
 
     /// The accumulator of a pair pass onto this piece.
     pub fn accumulator<'b>(&'b mut self, slots: &'b [SharedF64]) -> Accumulator<'b> {
-        Accumulator { base: self.base, force: self.force, slots, wall: None }
+        Accumulator { base: self.base, fx: self.fx, fy: self.fy, torque: self.torque, slots, wall: None }
     }
 
     /// Finish the sums of this piece's halo particles (of `halo`, all pieces' in ascending
@@ -1440,12 +1351,12 @@ impl<'a> ParticlePiece<'a> {
     /// kick ([`crate::integrator::close_piece`]).
     pub fn gather_halo(&mut self, halo_start: &[u32], halo: &[u32], slots: &[SharedF64]) {
         let k = self.len();
-        let force = &mut self.force[..k];
+        let (fx, fy, tq) = (&mut self.fx[..k], &mut self.fy[..k], &mut self.torque[..k]);
         let (base, end) = (self.base as u32, (self.base + k) as u32);
         let mine = &halo[halo.partition_point(|&a| a < base)..halo.partition_point(|&a| a < end)];
         for &a in mine {
-            let (fx, fy, tq) = slot_sum(slots, halo_start[a as usize] as usize, halo_start[a as usize + 1] as usize);
-            force[(a - base) as usize] = ForceTorque([fx, fy, tq, 0.0]);
+            let q = (a - base) as usize;
+            (fx[q], fy[q], tq[q]) = slot_sum(slots, halo_start[a as usize] as usize, halo_start[a as usize + 1] as usize);
         }
     }
 }
@@ -1461,11 +1372,9 @@ pub fn compute(p: &mut Particles, b: &LeesEdwards, list: &mut PairList, law: &Co
     let mut springs = std::mem::take(&mut list.spring);
     let ctx = PairContext::new(list, b, law, dt, advance_history);
     let mut piece = ParticlePiece::whole(p);
-    piece.force = &mut work.force[..n];
     piece.store_kinematics(&work.kin);
     piece.clear_forces();
     pair_piece(&ctx, &work.kin, &PairSet::all(list), &mut springs, &mut piece.accumulator(&[]), out);
-    piece.store_forces();
     list.spring = springs;
     list.work = work;
 }

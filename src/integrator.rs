@@ -5,7 +5,7 @@
 //! ([`open_piece`], [`close_piece`]) move all alike, a wall disk with zero kick factors
 //! ([`ParticlePiece::set_kick_factors`]), so that it drifts at the velocity its wall gave it.
 
-use crate::forces::{store_motion, take_forces, Kinematics, ParticlePiece};
+use crate::forces::{store_motion, Kinematics, ParticlePiece};
 use crate::state::{Particles, Role};
 
 /// v += dt/2 F/m, x += dt v, omega += dt/2 T/I.
@@ -90,31 +90,27 @@ pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: 
         return (finite, Some(moved));
     }
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
-    let force = &p.force[..k];
+    let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
     let factors = &p.kick[..k];
     let open = next.is_some();
     let mut finite = true;
     for q in 0..k {
         let [dtfm, dtirotate] = factors[q];
-        let [fx, fy, tq, _] = force[q].0;
-        vx[q] += dtfm * fx;
-        vy[q] += dtfm * fy;
-        om[q] += dtirotate * tq;
+        vx[q] += dtfm * fx[q];
+        vy[q] += dtfm * fy[q];
+        om[q] += dtirotate * tq[q];
         // v * 0 is 0 for finite v, NaN otherwise (the test of Simulation::check_finite)
         finite &= vx[q] * 0.0 + vy[q] * 0.0 + om[q] * 0.0 == 0.0;
         if open {
-            vx[q] += dtfm * fx;
-            vy[q] += dtfm * fy;
+            vx[q] += dtfm * fx[q];
+            vy[q] += dtfm * fy[q];
             x[q] += dt * vx[q];
             y[q] += dt * vy[q];
-            om[q] += dtirotate * tq;
+            om[q] += dtirotate * tq[q];
         }
     }
     if open {
         p.clear_forces();
-    } else {
-        // the run ends: its forces are the particles'
-        p.store_forces();
     }
     (finite, next.map(|o| finish_opening(p, o, kin)))
 }
@@ -134,7 +130,7 @@ const CLOSE_STRETCH: usize = 256;
 pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64], &[f64], f64), (xs, ys, strains): (&[f64], &[f64], f64), kin: &[Kinematics], range: std::ops::Range<usize>) -> (bool, Displacements) {
     let k = p.len();
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
-    let force = &mut p.force[..k];
+    let (fx, fy, tq) = (&mut p.fx[..k], &mut p.fy[..k], &mut p.torque[..k]);
     let factors = &p.kick[..k];
     let (x0, y0, xs, ys) = (&x0[..k], &y0[..k], &xs[..k], &ys[..k]);
     // the region's first opening stored the radii
@@ -142,15 +138,11 @@ pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64]
     // the maxima as bit patterns: a sum of squares is +0, positive or NaN, and the bits of
     // non-negative doubles order as their values; an integer max vectorises, f64::max does not
     let (mut bad, mut list, mut candidates) = (0u8, 0u64, 0u64);
-    let (mut fx, mut fy, mut tq) = ([0.0; CLOSE_STRETCH], [0.0; CLOSE_STRETCH], [0.0; CLOSE_STRETCH]);
     for from in range.clone().step_by(CLOSE_STRETCH) {
         let to = range.end.min(from + CLOSE_STRETCH);
-        // the stretch's sums as three arrays (the loop below then vectorises), zeroed for the
-        // next pass
-        take_forces(&mut force[from..to], &mut fx, &mut fy, &mut tq);
         for q in from..to {
             let [dtfm, dtirotate] = factors[q];
-            let (f_x, f_y, t) = (fx[q - from], fy[q - from], tq[q - from]);
+            let (f_x, f_y, t) = (fx[q], fy[q], tq[q]);
             let (mut vxq, mut vyq, mut omq) = (vx[q] + dtfm * f_x, vy[q] + dtfm * f_y, om[q] + dtirotate * t);
             bad |= (vxq * 0.0 + vyq * 0.0 + omq * 0.0 != 0.0) as u8;
             vxq += dtfm * f_x;
@@ -158,6 +150,7 @@ pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64]
             omq += dtirotate * t;
             let (xq, yq) = (x[q] + dt * vxq, y[q] + dt * vyq);
             (vx[q], vy[q], om[q], x[q], y[q]) = (vxq, vyq, omq, xq, yq);
+            (fx[q], fy[q], tq[q]) = (0.0, 0.0, 0.0);
             let (ux, uy) = (xq - x0[q] - strain0 * y0[q], yq - y0[q]);
             list = list.max((ux * ux + uy * uy).to_bits());
             let (ux, uy) = (xq - xs[q] - strains * ys[q], yq - ys[q]);

@@ -232,8 +232,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
 
     let mut kick = std::mem::take(&mut work.kick);
     kick.resize(n, [0.0; 2]);
-    let mut force = std::mem::take(&mut work.force);
-    let mut particle_pieces = ParticlePiece::split(&mut sim.particles, piece_len, &mut kick, &mut force);
+    let mut particle_pieces = ParticlePiece::split(&mut sim.particles, piece_len, &mut kick);
     while particle_pieces.len() < threads {
         particle_pieces.push(ParticlePiece::empty(n));
     }
@@ -514,7 +513,6 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     work.contact = contact;
     sim.list.spring = spring;
     work.kick = kick;
-    work.force = force;
     sim.list.work = work;
     result
 }
