@@ -612,9 +612,7 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
     out.make_room(k, with_code);
     // a block's test first (vectorised, no store), then its candidates copied by their bits: a
     // branch per pair on the test would be mispredicted for about one pair in four
-    // the range's pair q as candidate number `at`
     let source = Source { i: li, j: lj, image_x: imx, image_y: imy, code };
-    let copy = |out: &mut CandidatePairs, at: usize, q: usize, springs: &[[f64; 2]]| source.copy(out, at, q, springs);
     let mut len = 0;
     out.crossing.clear();
     for start in (0..k).step_by(BLOCK) {
@@ -627,7 +625,7 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
             if lj[q] >= piece_end {
                 out.crossing.push(q as u32);
             } else {
-                copy(out, len, q, springs);
+                source.copy(out, len, q, springs);
                 len += 1;
             }
         }
@@ -645,7 +643,7 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
     out.crossing_from = len;
     let crossing = std::mem::take(&mut out.crossing);
     for &q in &crossing {
-        copy(out, len, q as usize, springs);
+        source.copy(out, len, q as usize, springs);
         len += 1;
     }
     out.crossing = crossing;
@@ -786,6 +784,8 @@ pub fn pair_piece_in<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &
                 }
             }
         }
+        // elsewhere one at a time
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
         while flagged != 0 {
             let u = flagged.trailing_zeros() as usize;
             flagged &= flagged - 1;
@@ -1474,9 +1474,6 @@ pub fn brute_force(
 mod tests {
     use super::*;
 
-    /// Both kernels, the AVX2 register groups and the generic block kernel, on one block of
-    /// random pairs (overlapping and apart, across images, springs from zero to far beyond the
-    /// Coulomb cone, one pair at zero distance): the same bits, NaNs alike.
     /// A block of random pairs among 40 records: records, i, j, image numbers, springs.
     type Sample = (Vec<Kinematics>, Vec<u32>, Vec<u32>, Vec<f64>, Vec<f64>, Vec<[f64; 2]>);
 
@@ -1517,6 +1514,9 @@ mod tests {
         PairContext { i: &[], j: &[], image_x: &[], image_y: &[], lx: 2.5, ly: 2.5, offset: 0.4, vjump: 0.05, law, dt: 0.05, advance_history }
     }
 
+    /// Both kernels, the AVX2 register groups and the generic block kernel, on one block of
+    /// random pairs (overlapping and apart, across images, springs from zero to far beyond the
+    /// Coulomb cone, one pair at zero distance): the same bits, NaNs alike.
     #[test]
     fn register_groups_give_the_generic_kernels_bits() {
         let (kin, i, j, imx, imy, springs) = sample_block();

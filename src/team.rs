@@ -10,9 +10,9 @@
 //!    then a signal ([`PassSignals`]), then the others;
 //! 2. once the threads below it have signalled (thread 0 does not wait), its halo particles'
 //!    slot sums, the closing half kick of the step and, in the same loop over its particles,
-//!    the opening of the next step: half kick and drift, their [`Kinematics`](crate::forces::Kinematics) records, and the
-//!    largest displacements since the list build and since the candidates were chosen
-//!    ([`integrator::close_piece`]).
+//!    the opening of the next step: half kick and drift, their
+//!    [`Kinematics`](crate::forces::Kinematics) records, and the largest displacements since
+//!    the list build and since the candidates were chosen ([`integrator::close_piece`]).
 //!
 //! A pair belongs to the piece of its i and has j > i, so only lower pieces write a piece's
 //! halo slots and read its halo records, and only in their crossing pairs: a thread need not
