@@ -567,7 +567,13 @@ impl Accumulator<'_> {
         let n = self.fx.len();
         let (fx, fy, tq) = (&mut self.fx[..n], &mut self.fy[..n], &mut self.torque[..n]);
         let base = self.base;
-        for u in 0..len {
+        // the touching pairs only: the others' results are +0 (the kernel masks them), and
+        // adding +0 or -0 leaves a sum that starts at +0 as it is, so skipping them changes no
+        // bit (a frozen pass: 124 -> 122 us)
+        let mut touching = b.touching_bits;
+        while touching != 0 {
+            let u = touching.trailing_zeros() as usize;
+            touching &= touching - 1;
             let (a, c) = (i[u] as usize - base, j[u] as usize - base);
             fx[a] += b.fx[u];
             fy[a] += b.fy[u];

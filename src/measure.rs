@@ -68,13 +68,21 @@ pub fn stress(sim: &Simulation) -> Stress {
         kin.yy += p.mass[k] * vy * vy;
     }
     kin.yx = kin.xy;
+    // every listed pair, without a branch on touching (a branch per pair was mispredicted
+    // for about one in three and cost half the sample): one that does not touch has zero
+    // force and adds +-0, which leaves every sum as it was, so this is the sum over the
+    // contacts in pair order ([`for_each_contact`]) bit for bit
     let mut con = Tensor2::default();
-    for_each_contact(sim, |c| {
-        con.xx += c.dx * c.fx;
-        con.xy += c.dx * c.fy;
-        con.yx += c.dy * c.fx;
-        con.yy += c.dy * c.fy;
-    });
+    let list = &sim.list;
+    for (k, o) in sim.pair_forces.iter().enumerate() {
+        let (i, j) = (list.i[k] as usize, list.j[k] as usize);
+        let (sx, sy) = b.shift(list.image(k));
+        let (dx, dy) = (p.x[i] - p.x[j] - sx, p.y[i] - p.y[j] - sy);
+        con.xx += dx * o.fx;
+        con.xy += dx * o.fy;
+        con.yx += dy * o.fx;
+        con.yy += dy * o.fy;
+    }
     let scale = |t: Tensor2| Tensor2 {
         xx: t.xx / area,
         xy: t.xy / area,

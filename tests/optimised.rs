@@ -108,3 +108,30 @@ fn optimised_kernel_equals_reference_kernel_on_random_inputs() {
     }
     assert!(sliding > 10_000, "{sliding}");
 }
+
+/// `measure::stress` sums over every listed pair without a branch on touching; the pairs that
+/// do not touch must then add nothing, so that it equals the sum over the contacts
+/// (`measure::for_each_contact`) bit for bit, after every step of a sheared run.
+#[test]
+fn stress_over_all_pairs_equals_stress_over_contacts_bit_for_bit() {
+    for mu in [2.0, 0.0] {
+        let mut sim = sheared(512, 0.82, 0.05, mu, 11);
+        let area = sim.boundary.lx * sim.boundary.ly;
+        for _ in 0..200 {
+            sim.step().unwrap();
+            assert!(sim.pair_forces.iter().all(|o| o.touching || (o.fx == 0.0 && o.fy == 0.0)), "a pair that does not touch has a force");
+            let mut con = [0.0f64; 4];
+            fricjam::measure::for_each_contact(&sim, |c| {
+                con[0] += c.dx * c.fx;
+                con[1] += c.dx * c.fy;
+                con[2] += c.dy * c.fx;
+                con[3] += c.dy * c.fy;
+            });
+            let s = fricjam::measure::stress(&sim).contact;
+            let got = [s.xx, s.xy, s.yx, s.yy];
+            for (g, c) in got.iter().zip(con) {
+                assert_eq!(g.to_bits(), (c / area).to_bits(), "mu {mu}: contact stress differs");
+            }
+        }
+    }
+}
