@@ -1355,6 +1355,31 @@ impl<'a> ParticlePiece<'a> {
     /// Finish the sums of this piece's halo particles (of `halo`, all pieces' in ascending
     /// order; empty when there are none) from their slots, in pair order; before the closing
     /// kick ([`crate::integrator::close_piece`]).
+    /// Ask for the lines that this piece's halo close will touch (a hint; no value changes):
+    /// its halo slots, which a lower piece's thread has just written, and its halo records,
+    /// which that thread has read and this one is about to write, so that both move to this
+    /// core while the pair pass goes on instead of at the close.
+    pub fn prefetch_halo(particles: std::ops::Range<usize>, halo_start: &[u32], halo: &[u32], slots: &[SharedF64], kin: &[Kinematics]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_ET0, _MM_HINT_T1};
+            let (base, end) = (particles.start, particles.end);
+            let line = 64 / std::mem::size_of::<SharedF64>();
+            let mine = &slots[3 * halo_start[base] as usize..3 * halo_start[end] as usize];
+            for s in mine.iter().step_by(line) {
+                // SAFETY: a prefetch of a valid address neither reads nor writes memory
+                unsafe { _mm_prefetch::<_MM_HINT_T1>(std::ptr::from_ref(s).cast()) };
+            }
+            let (b, e) = (halo.partition_point(|&a| (a as usize) < base), halo.partition_point(|&a| (a as usize) < end));
+            for &a in &halo[b..e] {
+                // SAFETY: as above; the record is one cache line
+                unsafe { _mm_prefetch::<_MM_HINT_ET0>(std::ptr::from_ref(&kin[a as usize]).cast()) };
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (particles, halo_start, halo, slots, kin);
+    }
+
     pub fn gather_halo(&mut self, halo_start: &[u32], halo: &[u32], slots: &[SharedF64]) {
         let k = self.len();
         let (fx, fy, tq) = (&mut self.fx[..k], &mut self.fy[..k], &mut self.torque[..k]);

@@ -7,7 +7,9 @@
 //! 1. after the barrier, the pair pass over its contact candidates ([`forces::pair_piece`]),
 //!    after choosing them again when the particles have moved enough
 //!    ([`forces::contact_candidates`]): first the candidates that cross to a higher piece,
-//!    then a signal ([`PassSignals`]), then the others;
+//!    then a signal ([`PassSignals`]), then the others (halfway through them, once the threads
+//!    below have signalled, a prefetch of the lines of its halo slots and records, which those
+//!    threads wrote or read: without it the halo close of thread 1 took 3 µs a step longer);
 //! 2. once the threads below it have signalled (thread 0 does not wait), its halo particles'
 //!    slot sums, the closing half kick of the step and, in the same loop over its particles,
 //!    the opening of the next step: half kick and drift, their
@@ -169,6 +171,11 @@ impl PassSignals {
     /// records no more this step): publish it.
     fn crossing_done(&self, k: usize, passes: usize) {
         self.finished[k].0.store(passes, Ordering::Release);
+    }
+
+    /// Whether every thread below `k` has done the crossing pairs of its `passes`-th pass.
+    fn below_done(&self, k: usize, passes: usize) -> bool {
+        self.finished[..k].iter().all(|lower| lower.0.load(Ordering::Acquire) >= passes)
     }
 
     /// Wait until every thread below `k` has done the crossing pairs of its `passes`-th pass
@@ -436,13 +443,22 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 forces_zeroed = true;
                 continue;
             }
+            let mine = piece.base..piece.base + piece.len();
             let mut acc = piece.accumulator(slots);
             acc.wall = tap;
             forces::pair_piece(&ctx, kin, &pairs.block(crossing, all), &mut candidate_springs[crossing..], &mut acc, &mut *record);
             if top.is_none() {
                 signals.crossing_done(k, passes + 1);
             }
-            forces::pair_piece(&ctx, kin, &pairs.block(0, crossing), &mut candidate_springs[..crossing], &mut acc, record);
+            // halfway, the lower threads have mostly done their crossing pairs: this piece's
+            // halo lines can come over while the second half runs
+            let half = if k > 0 && top.is_none() { crossing / 2 } else { 0 };
+            let (first, second) = candidate_springs[..crossing].split_at_mut(half);
+            forces::pair_piece(&ctx, kin, &pairs.block(0, half), first, &mut acc, record);
+            if half > 0 && signals.below_done(k, passes + 1) {
+                ParticlePiece::prefetch_halo(mine, halo_start, halo_particles, slots, kin);
+            }
+            forces::pair_piece(&ctx, kin, &pairs.block(half, crossing), second, &mut acc, record);
             passes += 1;
             if top.is_some() {
                 // the wall's force sums every thread's cross pairs
