@@ -1,6 +1,8 @@
 //! The step driver: many velocity-Verlet steps in one parallel region.
 //!
-//! A region runs on the calling thread and `threads - 1` scoped helpers. Each thread owns one
+//! A region runs on the calling thread and `threads - 1` helper threads, which are kept from
+//! one region to the next and spin a while before they sleep ([`on_threads`]; a new thread for
+//! each region cost about 150 us of its 10 ms). Each thread owns one
 //! fixed range of the particles and one of the pairs for the whole region (so its data stays
 //! in its core's cache), and a step is two passes, with one spin barrier a step:
 //!
@@ -500,26 +502,14 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         (region, candidates, offset_s, (top, trace))
     };
 
-    let mut particle_pieces = particle_pieces.into_iter();
-    let mut pair_pieces = pair_pieces.into_iter();
-    let mut contact_pieces = contact_pieces.into_iter();
-    let first = (particle_pieces.next(), pair_pieces.next(), contact_pieces.next());
-    let (result, lists, offset, (top, trace)) = std::thread::scope(|s| {
-        let worker = &worker;
-        let helpers: Vec<_> = (1..threads)
-            .zip(particle_pieces.zip(pair_pieces).zip(contact_pieces))
-            .map(|(k, ((piece, pairs), cand))| s.spawn(move || worker(k, piece, pairs, cand)))
-            .collect();
-        let (Some(piece), Some(pairs), Some(cand)) = first else { unreachable!("at least one piece per thread") };
-        let (mine, my_list, offset, my_wall) = worker(0, piece, pairs, cand);
-        let mut lists = vec![my_list];
-        for h in helpers {
-            let (theirs, list, _, their_wall) = h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
-            debug_assert_eq!((theirs.steps, theirs.exit, their_wall.0), (mine.steps, mine.exit, my_wall.0));
-            lists.push(list);
-        }
-        (mine, lists, offset, my_wall)
-    });
+    let args: Vec<_> = particle_pieces.into_iter().zip(pair_pieces).zip(contact_pieces).map(|((piece, pairs), cand)| (piece, pairs, cand)).collect();
+    let mut results = on_threads(args, &|k, (piece, pairs, cand)| worker(k, piece, pairs, cand)).into_iter();
+    let Some((result, my_list, offset, (top, trace))) = results.next() else { unreachable!("at least one piece per thread") };
+    let mut lists = vec![my_list];
+    for (theirs, list, _, their_wall) in results {
+        debug_assert_eq!((theirs.steps, theirs.exit, their_wall.0), (result.steps, result.exit, top));
+        lists.push(list);
+    }
     if let (Some((w, t)), Some(top)) = (wall, top) {
         *w = top;
         t.extend(trace);
@@ -531,6 +521,116 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     work.kick = kick;
     sim.list.work = work;
     result
+}
+
+/// `f(k, a)` for each argument `a = args[k]`, `f(0, ..)` on the calling thread and the others
+/// on helper threads that are kept for the next call (in order, like `std::thread::scope` with
+/// one spawn each). Starting and joining a thread for each region cost about 150 us a region
+/// on the development machine (2 threads: spawn 50, start 45, join 60-100), against the
+/// region's 10 ms. Calls that find the helpers in use (tests running side by side) start
+/// threads of their own. A panic in any `f` is resumed on the caller after all have returned.
+fn on_threads<A: Send, R: Send>(args: Vec<A>, f: &(dyn Fn(usize, A) -> R + Sync)) -> Vec<R> {
+    let threads = args.len();
+    let mut args = args.into_iter();
+    let Some(first) = args.next() else { return Vec::new() };
+    if threads == 1 {
+        return vec![f(0, first)];
+    }
+    // a panic passed on from an earlier call poisons the lock; its helpers are sound
+    let mut kept = match KEPT_HELPERS.try_lock() {
+        Ok(kept) => kept,
+        Err(std::sync::TryLockError::Poisoned(p)) => p.into_inner(),
+        Err(std::sync::TryLockError::WouldBlock) => return std::thread::scope(|s| {
+            let others: Vec<_> = (1..).zip(args).map(|(k, a)| s.spawn(move || f(k, a))).collect();
+            let mut out = vec![f(0, first)];
+            out.extend(others.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))));
+            out
+        }),
+    };
+    while kept.len() < threads - 1 {
+        kept.push(Helper::start());
+    }
+    let (done, finished) = std::sync::mpsc::channel::<(usize, std::thread::Result<R>)>();
+    for (k, a) in (1..).zip(args) {
+        let done = done.clone();
+        let job: Box<dyn FnOnce() + Send + '_> = Box::new(move || {
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(k, a)));
+            // the receiver waits for this message, so it is still there
+            let _ = done.send((k, r));
+        });
+        // SAFETY: every job sent here reports on `finished`, and this function receives all of
+        // the reports before it returns or resumes a panic (the caller's own work runs under
+        // catch_unwind), so nothing that a job borrows ends before the job has
+        let job: Job = unsafe { std::mem::transmute::<Box<dyn FnOnce() + Send + '_>, Job>(job) };
+        kept[k - 1].run(job);
+    }
+    let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(0, first)));
+    let mut out: Vec<Option<R>> = (0..threads).map(|_| None).collect();
+    let mut failed = None;
+    for _ in 1..threads {
+        // spin first: the helpers end their regions together with this thread
+        let (k, r) = spin_recv(&finished);
+        match r {
+            Ok(v) => out[k] = Some(v),
+            Err(e) => failed = Some(e),
+        }
+    }
+    drop(kept);
+    match (mine, failed) {
+        (Err(e), _) | (Ok(_), Some(e)) => std::panic::resume_unwind(e),
+        (Ok(v), None) => out[0] = Some(v),
+    }
+    out.into_iter().map(|r| r.expect("every thread reported")).collect()
+}
+
+/// A job for a kept helper thread.
+type Job = Box<dyn FnOnce() + Send + 'static>;
+
+/// The helper threads [`on_threads`] keeps between calls.
+static KEPT_HELPERS: std::sync::Mutex<Vec<Helper>> = std::sync::Mutex::new(Vec::new());
+
+/// A kept thread that runs the jobs sent to it, one after another.
+struct Helper {
+    jobs: std::sync::mpsc::Sender<Job>,
+}
+
+impl Helper {
+    fn start() -> Self {
+        let (jobs, incoming) = std::sync::mpsc::channel::<Job>();
+        std::thread::spawn(move || {
+            // spin a while after a job: the next region usually follows within a sample
+            while let Some(job) = spin_recv_or_end(&incoming) {
+                job();
+            }
+        });
+        Helper { jobs }
+    }
+
+    fn run(&mut self, job: Job) {
+        // a helper only ends when its sender is dropped; should it be gone all the same, a
+        // new one takes the job
+        if let Err(std::sync::mpsc::SendError(job)) = self.jobs.send(job) {
+            *self = Helper::start();
+            self.jobs.send(job).expect("a new helper takes a job");
+        }
+    }
+}
+
+/// Receive from `r`, spinning up to [`SPIN_LIMIT`] times before blocking.
+fn spin_recv<T>(r: &std::sync::mpsc::Receiver<T>) -> T {
+    spin_recv_or_end(r).expect("every sender reports before it is dropped")
+}
+
+/// As [`spin_recv`]; `None` once every sender is gone.
+fn spin_recv_or_end<T>(r: &std::sync::mpsc::Receiver<T>) -> Option<T> {
+    for _ in 0..SPIN_LIMIT {
+        match r.try_recv() {
+            Ok(v) => return Some(v),
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => return None,
+            Err(std::sync::mpsc::TryRecvError::Empty) => std::hint::spin_loop(),
+        }
+    }
+    r.recv().ok()
 }
 
 /// Pieces of at least this many particles close each step's particles in its pair pass, as
@@ -641,6 +741,29 @@ mod tests {
                         barrier.wait();
                     }
                 });
+            }
+        });
+    }
+
+    /// The kept helpers give each call's results in order, see the caller's borrowed data,
+    /// pass a helper's panic on to the caller and still serve the calls after it, also from
+    /// several callers at once (those that find them in use start threads of their own).
+    #[test]
+    fn kept_helpers_run_every_call_in_order_and_survive_a_panic() {
+        let data: Vec<u64> = (0..100).collect();
+        let sum = |k: usize, (from, to): (usize, usize)| -> u64 { data[from..to].iter().sum::<u64>() + 1000 * k as u64 };
+        for threads in [1, 2, 3, 2] {
+            let args: Vec<(usize, usize)> = (0..threads).map(|k| (k * 100 / threads, (k + 1) * 100 / threads)).collect();
+            let expected: Vec<u64> = args.iter().enumerate().map(|(k, &a)| sum(k, a)).collect();
+            assert_eq!(on_threads(args, &sum), expected);
+        }
+        let failed = std::panic::catch_unwind(|| on_threads(vec![0u8, 1, 2], &|k, _| if k == 2 { panic!("deliberate") } else { k }));
+        assert!(failed.is_err());
+        assert_eq!(on_threads(vec![5usize, 6, 7], &|k, a| a * 10 + k), vec![50, 61, 72]);
+        std::thread::scope(|s| {
+            let callers: Vec<_> = (0..4).map(|c| s.spawn(move || (0..50).map(|r| on_threads(vec![c, r], &|k, a| a + k).iter().sum::<usize>()).sum::<usize>())).collect();
+            for (c, h) in callers.into_iter().enumerate() {
+                assert_eq!(h.join().unwrap(), (0..50).map(|r| c + r + 1).sum::<usize>());
             }
         });
     }
