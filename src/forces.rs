@@ -1352,9 +1352,6 @@ impl<'a> ParticlePiece<'a> {
         Accumulator { base: self.base, fx: self.fx, fy: self.fy, torque: self.torque, slots, wall: None }
     }
 
-    /// Finish the sums of this piece's halo particles (of `halo`, all pieces' in ascending
-    /// order; empty when there are none) from their slots, in pair order; before the closing
-    /// kick ([`crate::integrator::close_piece`]).
     /// Ask for the lines that this piece's halo close will touch (a hint; no value changes):
     /// its halo slots, which a lower piece's thread has just written, and its halo records,
     /// which that thread has read and this one is about to write, so that both move to this
@@ -1380,6 +1377,9 @@ impl<'a> ParticlePiece<'a> {
         let _ = (particles, halo_start, halo, slots, kin);
     }
 
+    /// Finish the sums of this piece's halo particles (of `halo`, all pieces' in ascending
+    /// order; empty when there are none) from their slots, in pair order; before the closing
+    /// kick ([`crate::integrator::close_piece`]).
     pub fn gather_halo(&mut self, halo_start: &[u32], halo: &[u32], slots: &[SharedF64]) {
         let k = self.len();
         let (fx, fy, tq) = (&mut self.fx[..k], &mut self.fy[..k], &mut self.torque[..k]);

@@ -606,12 +606,12 @@ impl Helper {
         Helper { jobs }
     }
 
-    fn run(&mut self, job: Job) {
-        // a helper only ends when its sender is dropped; should it be gone all the same, a
-        // new one takes the job
-        if let Err(std::sync::mpsc::SendError(job)) = self.jobs.send(job) {
-            *self = Helper::start();
-            self.jobs.send(job).expect("a new helper takes a job");
+    fn run(&self, job: Job) {
+        // a helper only ends when its sender is dropped, so this cannot fail; were it to, a
+        // panic here would unwind past the jobs already sent, which borrow the caller's frame
+        if self.jobs.send(job).is_err() {
+            eprintln!("fricjam: a kept helper thread is gone");
+            std::process::abort();
         }
     }
 }
