@@ -110,7 +110,7 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
             println!("the machine's own {} threads over 1 on independent arithmetic, probed after each pair of turns: {m:.2}", r.threads);
         }
         if let Some(c) = r.copies_thread_speedup {
-            println!("{} independent 1-thread copies of this scene at once over 1 copy alone, probed after each pair of turns: {c:.2}", r.threads);
+            println!("{} independent 1-thread copies of this scene at once over 1 copy alone, probed after each pair of turns: {c:.2} (the engine's threads reach {:.2} of it)", r.threads, x / c);
         }
     }
     for (label, s, sig) in [
