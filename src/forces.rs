@@ -701,14 +701,25 @@ macro_rules! register_groups {
     }};
 }
 
+/// Panics unless every particle of the pairs (i, j) has a record in `kin`: the register groups
+/// read records without a check of their own, so a block is checked once here (a vectorised
+/// maximum; a check a record cost about 4 % of a one-thread step).
+#[inline(always)]
+fn assert_records(kin: &[Kinematics], i: &[u32], j: &[u32]) {
+    let top = |a: &[u32]| a.iter().fold(0, |m, &x| m.max(x));
+    let top = top(i).max(top(j));
+    assert!(i.is_empty() && j.is_empty() || (top as usize) < kin.len(), "a pair of particle {top}, beyond the {} records", kin.len());
+}
+
 /// Bit u set when pair u of these (at most [`BLOCK`]) is closer than a_i + a_j + skin: the
 /// geometry of [`pair_input`], operation for operation (four pairs at a time on AVX2 builds).
 #[inline(always)]
 fn near_bits(c: &PairContext, kin: &[Kinematics], i: &[u32], j: &[u32], imx: &[f64], imy: &[f64], skin: f64) -> u64 {
     let k = i.len().min(BLOCK);
     let (i, j, imx, imy) = (&i[..k], &j[..k], &imx[..k], &imy[..k]);
+    assert_records(kin, i, j);
     let mut bits = 0;
-    // SAFETY: AVX2 builds only; the group's indices are checked
+    // SAFETY: AVX2 builds only; the group's slices are checked, its particles just above
     let from = register_groups!(k, |u| bits |= (unsafe { lanes::near_group(c, kin, &i[u..], &j[u..], &imx[u..], &imy[u..], skin) } as u64) << u);
     for u in from..k {
         let p = pair_input(c, kin, i[u], j[u], imx[u], imy[u]);
@@ -746,6 +757,8 @@ pub fn pair_piece_in<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &
         let block = pairs.block(start, end);
         let index_of = |u: usize| block.index.map_or(start + u, |x| x[u] as usize);
         let len = block.len();
+        // the register groups and the exact redo below read the records unchecked
+        assert_records(kin, block.i, block.j);
         if c.law.is_frictionless() {
             for u in 0..len {
                 let input = pair_input(c, kin, block.i[u], block.j[u], block.image_x[u].value(), block.image_y[u].value());
@@ -776,7 +789,7 @@ pub fn pair_piece_in<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &
                 us[l] = if flagged != 0 { flagged.trailing_zeros() as usize } else { us[l - 1] };
                 flagged &= flagged.wrapping_sub(1);
             }
-            // SAFETY: AVX2 builds only; the positions are the block's
+            // SAFETY: AVX2 builds only; the positions are the block's, its particles checked
             let sliding = unsafe {
                 if c.advance_history {
                     lanes::exact_group::<true, T>(c, kin, b, us, &block, bs)
@@ -849,7 +862,8 @@ fn frictional_block<T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut B
     let (i, j, imx, imy, springs) = (&pairs.i[..k], &pairs.j[..k], &pairs.image_x[..k], &pairs.image_y[..k], &mut springs[..k]);
     (b.touching_bits, b.check_bits) = (0, 0);
     // groups of four pairs in 256-bit registers, the rest below
-    // SAFETY: AVX2 builds only; the group's indices are checked
+    // SAFETY: AVX2 builds only; u + 4 <= k, within the set and the springs; the caller
+    // checked the block's particles (assert_records)
     let from = register_groups!(k, |u| unsafe {
         if c.advance_history {
             lanes::sticking_group::<true, T>(c, kin, b, u, pairs, springs)
@@ -957,12 +971,14 @@ mod lanes {
 
     pub const WIDTH: usize = 4;
 
-    /// The first four f64 of a record (x, y, vx, vy) and the next two (omega, radius).
+    /// The first four f64 of record k (x, y, vx, vy) and the next two (omega, radius); the
+    /// caller has checked k (no check a record here: those cost about 4 % of a one-thread step).
     #[inline(always)]
     unsafe fn record(kin: &[Kinematics], k: u32) -> (__m256d, __m128d) {
-        // SAFETY (caller): no thread writes a record during a pair pass (see
-        // Kinematics::position_velocity); the record is 64-byte aligned and holds six f64
-        let p = (&kin[k as usize] as *const Kinematics).cast::<f64>();
+        // SAFETY (caller): k < kin.len() ([`super::assert_records`]); no thread writes a record
+        // during a pair pass (see Kinematics::position_velocity); the record is 64-byte
+        // aligned and holds six f64
+        let p = (kin.get_unchecked(k as usize) as *const Kinematics).cast::<f64>();
         (_mm256_load_pd(p), _mm_load_pd(p.add(4)))
     }
 
@@ -1150,11 +1166,15 @@ mod lanes {
     }
 
     /// Steps 1 and 2 of [`super::frictional_block`] for the pairs [u, u + 4) of the block.
+    /// The caller has checked that u + 4 is within `pairs` and `springs` and that every
+    /// particle of `pairs` has a record ([`super::assert_records`]).
     #[inline(always)]
     pub unsafe fn sticking_group<const ADVANCE: bool, T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut Block, u: usize, pairs: &PairSet<T>, springs: &mut [[f64; 2]]) {
-        let (i, j) = (&pairs.i[u..u + WIDTH], &pairs.j[u..u + WIDTH]);
-        let (imx, imy) = (&pairs.image_x[u..u + WIDTH], &pairs.image_y[u..u + WIDTH]);
-        let springs = &mut springs[u..u + WIDTH];
+        debug_assert!(u + WIDTH <= pairs.len().min(springs.len()));
+        // SAFETY (caller): u + WIDTH is within every array of the set and within the springs
+        let (i, j) = (pairs.i.get_unchecked(u..u + WIDTH), pairs.j.get_unchecked(u..u + WIDTH));
+        let (imx, imy) = (pairs.image_x.get_unchecked(u..u + WIDTH), pairs.image_y.get_unchecked(u..u + WIDTH));
+        let springs = springs.get_unchecked_mut(u..u + WIDTH);
         let (add, sub, mul) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b));
         let splat = |v: f64| _mm256_set1_pd(v);
         let g = geometry(c, kin, i, j, imx, imy);
@@ -1559,7 +1579,8 @@ mod tests {
                 let (mut block, mut springs) = (Block::new(), springs.to_vec());
                 (block.touching_bits, block.check_bits) = (0, 0);
                 for u in (0..BLOCK).step_by(lanes::WIDTH) {
-                    // SAFETY: AVX2 is enabled (cfg); no other thread touches the records
+                    // SAFETY: AVX2 is enabled (cfg); no other thread touches the records; u + 4 <= BLOCK,
+                    // and the sample's 40 records hold every index
                     unsafe {
                         if c.advance_history {
                             lanes::sticking_group::<true, T>(c, kin, &mut block, u, pairs, &mut springs)
@@ -1611,6 +1632,19 @@ mod tests {
         }
     }
 
+    /// The register groups read records unchecked, so a pass must refuse a pair whose particle
+    /// has no record (a panic, not a read beyond the array).
+    #[test]
+    #[should_panic(expected = "beyond the 40 records")]
+    fn a_pair_beyond_the_records_panics() {
+        let (kin, i, mut j, imx, imy, mut springs) = sample_block();
+        j[9] = kin.len() as u32;
+        let pairs = PairSet { i: &i, j: &j, image_x: &imx, image_y: &imy, code: &[], index: None };
+        let (mut fx, mut fy, mut torque) = (vec![0.0; kin.len() + 1], vec![0.0; kin.len() + 1], vec![0.0; kin.len() + 1]);
+        let mut acc = Accumulator { base: 0, fx: &mut fx, fy: &mut fy, torque: &mut torque, slots: &[], wall: None };
+        pair_piece(&context(ContactLaw::default(), true), &kin, &pairs, &mut springs, &mut acc, &mut []);
+    }
+
     /// The exact kernel four pairs at a time ([`lanes::exact_group`]) against
     /// [`contact::frictional`] on every touching pair of a random block (the coincident pair,
     /// sticking, sliding with and without a spring; groups padded by repeating a pair): the same
@@ -1631,7 +1665,8 @@ mod tests {
             let mut sliding = vec![false; BLOCK];
             for group in touching.chunks(lanes::WIDTH) {
                 let us: [usize; lanes::WIDTH] = std::array::from_fn(|l| group[l.min(group.len() - 1)]);
-                // SAFETY: AVX2 is enabled (cfg); no other thread touches the records
+                // SAFETY: AVX2 is enabled (cfg); no other thread touches the records; the sample's 40
+                // records hold every index
                 let bits = unsafe {
                     if advance {
                         lanes::exact_group::<true, f64>(&c, &kin, &mut block, us, &pairs, &mut lanes_springs)
