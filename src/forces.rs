@@ -556,13 +556,21 @@ impl Accumulator<'_> {
         let (i, j, code) = (&pairs.i[..len], &pairs.j[..len], pairs.code);
         // a block without halo targets (most blocks) scatters straight: its targets are then
         // i - base and j - base, as without codes
-        if !code.is_empty() && code[..len].iter().any(|c| (c[0] | c[1]) & SLOT != 0) {
+        if !code.is_empty() {
             let code = &code[..len];
-            for u in 0..len {
-                let o = PairOutput { fx: b.fx[u], fy: b.fy[u], torque_i: b.ti[u], torque_j: b.tj[u], touching: true, sliding: false };
-                self.add_pair(Some(code[u]), i[u], j[u], &o);
+            let slotted = code.iter().enumerate().fold(0u64, |bits, (u, c)| bits | ((((c[0] | c[1]) & SLOT != 0) as u64) << u));
+            if slotted != 0 {
+                // a pair with a halo slot writes it every step (touching or not); the others,
+                // as below, only when they touch
+                let mut due = slotted | b.touching_bits;
+                while due != 0 {
+                    let u = due.trailing_zeros() as usize;
+                    due &= due - 1;
+                    let o = PairOutput { fx: b.fx[u], fy: b.fy[u], torque_i: b.ti[u], torque_j: b.tj[u], touching: true, sliding: false };
+                    self.add_pair(Some(code[u]), i[u], j[u], &o);
+                }
+                return;
             }
-            return;
         }
         let n = self.fx.len();
         let (fx, fy, tq) = (&mut self.fx[..n], &mut self.fy[..n], &mut self.torque[..n]);
