@@ -183,58 +183,86 @@ pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, 
 /// (one copy alone, then `threads` at once, twice) add about a sixth to a threaded race's time.
 pub const COPY_STEPS: u64 = TURN_STEPS / 10;
 
+/// Steps each copy of [`copies_speedup`] runs on its own thread before it is timed, so that its
+/// data is in that core's caches, as the engine's pieces are in a running region.
+const COPY_WARM_STEPS: u64 = 20;
+
+/// The wall seconds of `work` on each of `threads` new threads at once, from a common start
+/// after each thread's `setup` to the last one's end: the spawn, the set-up and the join are
+/// not timed (on the development machine a spawn and join cost about 0.2 ms, 2-3 % of a
+/// probe, which made two threads look slower than they are).
+fn seconds_on_threads<S>(threads: usize, setup: impl Fn() -> S + Sync, work: impl Fn(&mut S) + Sync) -> f64 {
+    let start = std::sync::Barrier::new(threads);
+    let ends: Vec<f64> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|_| {
+                s.spawn(|| {
+                    let mut state = setup();
+                    start.wait();
+                    let t = Instant::now();
+                    work(&mut state);
+                    t.elapsed().as_secs_f64()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
+    });
+    ends.into_iter().fold(0.0, f64::max)
+}
+
+/// threads x t(1) / t(threads) from `seconds(n)` on n threads, each time the least of
+/// `rounds`, taken alternately so that a drift of the machine falls on both alike.
+fn speedup_of(threads: usize, rounds: usize, seconds: impl Fn(usize) -> f64) -> f64 {
+    let (mut one, mut many) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..rounds {
+        one = one.min(seconds(1));
+        many = many.min(seconds(threads));
+    }
+    threads as f64 * one / many
+}
+
 /// What `threads` threads give over one on this very scene when they share nothing: `threads`
 /// independent one-thread copies of `sim` run `steps` steps at once, one thread each, against
-/// one copy alone: threads x t(1) / t(threads), each time the least of two, taken alternately
-/// (as [`machine_speedup`]). This is the ceiling of the engine's thread speed-up on this
-/// machine now (the same work and data per core, no barriers, no halo); the engine's own
-/// speed-up falls short of it by what its synchronisation and shared data cost.
+/// one copy alone (on a thread of its own too), each copy made and warmed on its thread
+/// ([`COPY_WARM_STEPS`]) before the common start. This is the ceiling of the engine's thread
+/// speed-up on this machine now (the same work and data per core, no barriers, no halo); the
+/// engine's own speed-up falls short of it by what its synchronisation and shared data cost.
+/// A copy's failure (a state gone non-finite) is returned.
 pub fn copies_speedup(sim: &Simulation, threads: usize, steps: u64) -> Result<f64> {
-    let copy = || {
+    let failure = std::sync::Mutex::new(None);
+    let setup = || {
         let mut c = sim.clone();
         c.execution = Execution::Serial;
-        c
+        let warm = c.run(COPY_WARM_STEPS);
+        (c, warm)
     };
-    let (mut one, mut many) = (f64::INFINITY, f64::INFINITY);
-    for _ in 0..2 {
-        let mut alone = copy();
-        let t = Instant::now();
-        alone.run(steps)?;
-        one = one.min(t.elapsed().as_secs_f64());
-        let mut copies: Vec<Simulation> = (0..threads).map(|_| copy()).collect();
-        let t = Instant::now();
-        let runs: Vec<Result<()>> = std::thread::scope(|s| {
-            let handles: Vec<_> = copies.iter_mut().map(|c| s.spawn(move || c.run(steps))).collect();
-            handles.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
-        });
-        many = many.min(t.elapsed().as_secs_f64());
-        runs.into_iter().collect::<Result<Vec<()>>>()?;
+    let work = |(c, state): &mut (Simulation, Result<()>)| {
+        if state.is_ok() {
+            *state = c.run(steps);
+        }
+        if let Err(e) = std::mem::replace(state, Ok(())) {
+            failure.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(e);
+        }
+    };
+    let speedup = speedup_of(threads, 2, |n| seconds_on_threads(n, setup, work));
+    match failure.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        Some(e) => Err(e),
+        None => Ok(speedup),
     }
-    Ok(threads as f64 * one / many)
 }
 
 /// Rounds of the probe's arithmetic: a few ms on one core of the development machine.
 const PROBE_ROUNDS: usize = 200_000;
 
-/// Wall seconds for the probe's fixed register arithmetic on each of `threads` new threads at
-/// once (no memory traffic beyond L1, no sharing).
-fn probe_seconds(threads: usize) -> f64 {
-    let work = || {
-        let mut a = [1.0f64; 32];
-        for _ in 0..PROBE_ROUNDS {
-            for v in a.iter_mut() {
-                *v = *v * 0.999_999_9 + 1e-9;
-            }
-            a = std::hint::black_box(a);
+/// The probe's fixed register arithmetic (no memory traffic beyond L1, no sharing).
+fn probe_work() {
+    let mut a = [1.0f64; 32];
+    for _ in 0..PROBE_ROUNDS {
+        for v in a.iter_mut() {
+            *v = *v * 0.999_999_9 + 1e-9;
         }
-    };
-    let t = Instant::now();
-    std::thread::scope(|s| {
-        for _ in 0..threads {
-            s.spawn(work);
-        }
-    });
-    t.elapsed().as_secs_f64()
+        a = std::hint::black_box(a);
+    }
 }
 
 /// What `threads` threads of independent arithmetic give over one on this machine now:
@@ -243,12 +271,7 @@ fn probe_seconds(threads: usize) -> f64 {
 /// one it lost itself. Each time is the least of three, taken alternately, so that a
 /// scheduler tick in one probe does not count.
 pub fn machine_speedup(threads: usize) -> f64 {
-    let (mut one, mut many) = (f64::INFINITY, f64::INFINITY);
-    for _ in 0..3 {
-        one = one.min(probe_seconds(1));
-        many = many.min(probe_seconds(threads));
-    }
-    threads as f64 * one / many
+    speedup_of(threads, 3, |n| seconds_on_threads(n, || (), |_| probe_work()))
 }
 
 /// utime + stime of this process from /proc/self/stat, seconds (NaN if unavailable).
