@@ -230,20 +230,18 @@ fn speedup_of(threads: usize, rounds: usize, seconds: impl Fn(usize) -> f64) -> 
 /// A copy's failure (a state gone non-finite) is returned.
 pub fn copies_speedup(sim: &Simulation, threads: usize, steps: u64) -> Result<f64> {
     let failure = std::sync::Mutex::new(None);
-    let setup = || {
-        let mut c = sim.clone();
-        c.execution = Execution::Serial;
-        let warm = c.run(COPY_WARM_STEPS);
-        (c, warm)
-    };
-    let work = |(c, state): &mut (Simulation, Result<()>)| {
-        if state.is_ok() {
-            *state = c.run(steps);
-        }
-        if let Err(e) = std::mem::replace(state, Ok(())) {
+    let keep_failure = |run: Result<()>| {
+        if let Err(e) = run {
             failure.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(e);
         }
     };
+    let setup = || {
+        let mut c = sim.clone();
+        c.execution = Execution::Serial;
+        keep_failure(c.run(COPY_WARM_STEPS));
+        c
+    };
+    let work = |c: &mut Simulation| keep_failure(c.run(steps));
     let speedup = speedup_of(threads, 2, |n| seconds_on_threads(n, setup, work));
     match failure.into_inner().unwrap_or_else(|p| p.into_inner()) {
         Some(e) => Err(e),
