@@ -224,7 +224,7 @@ fn speedup_of(threads: usize, rounds: usize, seconds: impl Fn(usize) -> f64) -> 
 /// What `threads` threads give over one on this very scene when they share nothing: `threads`
 /// independent one-thread copies of `sim` run `steps` steps at once, one thread each, against
 /// one copy alone (on a thread of its own too), each copy made and warmed on its thread
-/// ([`COPY_WARM_STEPS`]) before the common start. This is the ceiling of the engine's thread
+/// (`COPY_WARM_STEPS`, 20 steps) before the common start. This is the ceiling of the engine's thread
 /// speed-up on this machine now (the same work and data per core, no barriers, no halo); the
 /// engine's own speed-up falls short of it by what its synchronisation and shared data cost.
 /// A copy's failure (a state gone non-finite) is returned.
