@@ -179,8 +179,9 @@ pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, 
     Ok((ta.finish(a), tb.finish(b), mean(&probes), mean(&copies)))
 }
 
-/// Steps of each run of [`copies_speedup`]: a tenth of a turn, so that its two alternations
-/// (one copy alone, then `threads` at once, twice) add about a sixth to a threaded race's time.
+/// Steps of each run of [`copies_speedup`]: a tenth of a turn. With both probes after each pair
+/// of turns, a threaded race takes about half as long again as its engine runs (measured on
+/// the development machine: 1.9 s of probes beside 3.3 s of turns), all outside the timings.
 pub const COPY_STEPS: u64 = TURN_STEPS / 10;
 
 /// Steps each copy of [`copies_speedup`] runs on its own thread before it is timed, so that its
@@ -189,8 +190,8 @@ const COPY_WARM_STEPS: u64 = 20;
 
 /// The wall seconds of `work` on each of `threads` new threads at once, from a common start
 /// after each thread's `setup` to the last one's end: the spawn, the set-up and the join are
-/// not timed (on the development machine a spawn and join cost about 0.2 ms, 2-3 % of a
-/// probe, which made two threads look slower than they are).
+/// not timed (on the development machine a spawn and join cost about 0.2 ms, several percent
+/// of a probe of a few ms, which made two threads look slower than they are).
 fn seconds_on_threads<S>(threads: usize, setup: impl Fn() -> S + Sync, work: impl Fn(&mut S) + Sync) -> f64 {
     let start = std::sync::Barrier::new(threads);
     let ends: Vec<f64> = std::thread::scope(|s| {
