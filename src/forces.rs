@@ -152,14 +152,16 @@ pub struct PairWork {
     pub kick: Vec<[f64; 2]>,
     /// The threads' contact candidates, kept from one run to the next.
     pub contact: ContactCandidates,
+    /// How the particles are cut among a region's threads, from their measured speed.
+    pub cut: crate::team::ThreadCut,
 }
 
 /// Each thread's contact candidates ([`contact_candidates`]) with the positions and box
 /// offset they were chosen at, valid for one list build and one cut into threads (`key`:
-/// build, threads, particles, pairs); whether they still hold is decided from the positions.
+/// build, pairs, the pieces' starts); whether they still hold is decided from the positions.
 #[derive(Clone, Debug, Default)]
 pub struct ContactCandidates {
-    pub key: (u64, usize, usize, usize),
+    pub key: (u64, usize, Vec<usize>),
     pub lists: Vec<CandidatePairs>,
     pub x: Vec<f64>,
     pub y: Vec<f64>,
@@ -195,20 +197,21 @@ pub struct Targets {
     /// The halo particles, ascending (those with slots).
     pub halo: Vec<u32>,
     pub slots: Vec<SharedF64>,
-    /// (list build, particle piece length, particles, pairs) these were made for.
-    key: (u64, usize, usize, usize),
+    /// (list build, pairs) and the pieces' starts these were made for.
+    key: (u64, usize),
+    starts: Vec<usize>,
 }
 
 impl Targets {
-    /// The targets for `list` with particle pieces of `piece` particles (reused if the list
-    /// and the cut have not changed).
-    pub fn prepare(&mut self, list: &PairList, n: usize, piece: usize) {
-        let m = list.len();
-        let key = (list.builds, piece, n, m);
-        if self.key == key && self.code.len() == m {
+    /// The targets for `list` with the particle pieces `starts[t]..starts[t + 1]` (reused if
+    /// the list and the cut have not changed).
+    pub fn prepare(&mut self, list: &PairList, starts: &[usize]) {
+        let (m, n) = (list.len(), starts.last().copied().unwrap_or(0));
+        let key = (list.builds, m);
+        if self.key == key && self.starts == starts && self.code.len() == m {
             return;
         }
-        let owner = |a: u32| a as usize / piece;
+        let owner = |a: u32| starts.partition_point(|&s| s <= a as usize) - 1;
         let mut halo = vec![false; n];
         for q in 0..m {
             if owner(list.i[q]) != owner(list.j[q]) {
@@ -233,7 +236,7 @@ impl Targets {
                 fill[a] += 1;
                 SLOT | (fill[a] - 1)
             } else {
-                (a - owner(a as u32) * piece) as u32
+                (a - starts[owner(a as u32)]) as u32
             }
         };
         for q in 0..m {
@@ -244,6 +247,8 @@ impl Targets {
         let slots = 3 * self.halo_start[n] as usize;
         self.slots.resize_with(slots, SharedF64::default);
         self.key = key;
+        self.starts.clear();
+        self.starts.extend_from_slice(starts);
     }
 
     pub fn heap_bytes(&self) -> usize {
@@ -1308,22 +1313,14 @@ impl<'a> ParticlePiece<'a> {
         }
     }
 
-    /// A piece of no particles at index `base`.
-    pub fn empty(base: usize) -> Self {
-        ParticlePiece { base, x: &mut [], y: &mut [], vx: &mut [], vy: &mut [], omega: &mut [], fx: &mut [], fy: &mut [], torque: &mut [], mass: &[], inertia_factor: &[], radius: &[], role: &[], kick: &mut [] }
-    }
-
-    /// Cut `p` into consecutive pieces of `len` particles (the last may be shorter), with
-    /// room for their kick factors (`kick`, one per particle, or empty).
-    pub fn split(p: &'a mut Particles, len: usize, kick: &'a mut [[f64; 2]]) -> Vec<Self> {
-        let len = len.max(1);
-        let n = p.len();
-        let mut out = Vec::with_capacity(n.div_ceil(len));
+    /// Cut `p` into the consecutive pieces `starts[t]..starts[t + 1]` (ascending, from 0 to the
+    /// particle count), with room for their kick factors (`kick`, one per particle, or empty).
+    pub fn split(p: &'a mut Particles, starts: &[usize], kick: &'a mut [[f64; 2]]) -> Vec<Self> {
+        let mut out = Vec::with_capacity(starts.len().saturating_sub(1));
         let mut rest = ParticlePiece::whole(p);
         rest.kick = kick;
-        while !rest.x.is_empty() {
-            let k = len.min(rest.x.len());
-            let (head, tail) = rest.split_at(k);
+        for w in starts.windows(2) {
+            let (head, tail) = rest.split_at(w[1] - w[0]);
             out.push(head);
             rest = tail;
         }

@@ -4,7 +4,8 @@
 //! one region to the next and spin a while before they sleep ([`on_threads`]; a new thread for
 //! each region cost about 150 us of its 10 ms). Each thread owns one
 //! fixed range of the particles and one of the pairs for the whole region (so its data stays
-//! in its core's cache), and a step is two passes, with one spin barrier a step:
+//! in its core's cache); the cut follows the threads' measured speeds from one list build to
+//! the next ([`ThreadCut`]). A step is two passes, with one spin barrier a step:
 //!
 //! 1. after the barrier, the pair pass over its contact candidates ([`forces::pair_piece`]),
 //!    after choosing them again when the particles have moved enough
@@ -75,6 +76,160 @@ pub struct Region {
     pub steps: u64,
     pub exit: Exit,
     pub boundary: LeesEdwards,
+}
+
+/// How a region's particles are cut among its threads: thread t owns the particles
+/// `starts[t]..starts[t + 1]` and the pairs whose i lies there. The cut changes no bit (every
+/// pair and particle is computed by the same arithmetic whoever owns it), so it follows the
+/// threads' measured speed: at each new list build, when the contact candidates and halo
+/// targets are made anew anyway, each thread's share moves halfway towards the one that would
+/// have given every thread the same busy time since the last cut ([`rebalanced`]). The
+/// development machine's two threads differ by several percent, and not always the same one
+/// (README, "Speed").
+#[derive(Clone, Debug, Default)]
+pub struct ThreadCut {
+    /// Each thread's first particle, then the particle count (threads + 1 entries).
+    starts: Vec<usize>,
+    /// The list build the cut was last looked at for.
+    build: u64,
+    /// Each thread's busy seconds (its region time less its waits for the others) and the
+    /// steps they cover, since the cut was made.
+    busy_s: Vec<f64>,
+    steps: u64,
+    pub mode: CutMode,
+}
+
+/// How [`ThreadCut`] cuts.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum CutMode {
+    /// From the threads' measured speeds.
+    #[default]
+    Measured,
+    /// Equal shares (for comparisons).
+    Even,
+    /// These shares of the particles, one per thread, aligned to [`CUT_ALIGN`] (for tests: the
+    /// result must not depend on them).
+    Shares(Vec<f64>),
+}
+
+/// Steps measured before a cut may move (a few list builds' worth of noise averages out over
+/// the halfway moves).
+const REBALANCE_MIN_STEPS: u64 = 50;
+
+/// The largest share a measured cut gives a thread, and the smallest, as a factor of the even
+/// share: a bound against a freak measurement (on the development machine the measured cut
+/// moved up to about 20 % from even when one of its virtual cores was slowed).
+const MAX_SHARE: f64 = 1.4;
+const MIN_SHARE: f64 = 0.6;
+
+/// Cuts fall on multiples of this many particles: one cache line of a piece's f64 arrays, so no
+/// line of them is written by two threads.
+const CUT_ALIGN: usize = 8;
+
+impl ThreadCut {
+    /// The cut of `n` particles among `threads` threads for a region on list build `build`.
+    fn starts_for(&mut self, n: usize, threads: usize, build: u64) -> Vec<usize> {
+        let valid = self.starts.len() == threads + 1 && self.starts.last() == Some(&n);
+        if let CutMode::Shares(shares) = &self.mode {
+            let starts = shares_cut(n, threads, shares);
+            self.restart(starts, build);
+        } else if !valid || self.mode == CutMode::Even {
+            self.restart(even_cut(n, threads), build);
+        } else if build != self.build {
+            // a new list: its candidates and targets are new whatever the cut
+            if self.steps >= REBALANCE_MIN_STEPS {
+                let next = rebalanced(&self.starts, &self.busy_s);
+                self.restart(next, build);
+            }
+            self.build = build;
+        }
+        self.starts.clone()
+    }
+
+    /// Each thread's first particle, then the particle count, of the last region's cut.
+    pub fn starts(&self) -> &[usize] {
+        &self.starts
+    }
+
+    fn restart(&mut self, starts: Vec<usize>, build: u64) {
+        self.busy_s = vec![0.0; starts.len().saturating_sub(1)];
+        (self.starts, self.build, self.steps) = (starts, build, 0);
+    }
+
+    /// Add a region's busy seconds per thread and its steps.
+    fn record(&mut self, busy_s: &[f64], steps: u64) {
+        if busy_s.len() == self.busy_s.len() {
+            self.busy_s.iter_mut().zip(busy_s).for_each(|(total, b)| *total += b);
+            self.steps += steps;
+        }
+    }
+}
+
+/// `threads` pieces of ceil(n / threads) particles, the last one shorter.
+fn even_cut(n: usize, threads: usize) -> Vec<usize> {
+    let piece = n.div_ceil(threads.max(1)).max(1);
+    (0..=threads).map(|t| (t * piece).min(n)).collect()
+}
+
+/// The cut of `n` particles among `threads` threads in proportion to `shares` (the even cut
+/// if they are not one positive share per thread), aligned to [`CUT_ALIGN`], each thread with
+/// at least one particle where there are enough.
+fn shares_cut(n: usize, threads: usize, shares: &[f64]) -> Vec<usize> {
+    let total: f64 = shares.iter().sum();
+    if shares.len() != threads || !shares.iter().all(|s| s.is_finite() && *s > 0.0) || n < threads {
+        return even_cut(n, threads);
+    }
+    let mut starts = vec![0];
+    let mut end = 0.0;
+    for (t, share) in shares[..threads - 1].iter().enumerate() {
+        end += n as f64 * share / total;
+        let aligned = (end / CUT_ALIGN as f64).round() as usize * CUT_ALIGN;
+        starts.push(aligned.clamp(starts[t] + 1, n - (threads - 1 - t)));
+    }
+    starts.push(n);
+    starts
+}
+
+/// The cut after `starts`, whose threads were busy for `busy_s`: each share moves halfway
+/// towards n s_t / sum(s) with s_t = (its particles) / (its busy time), the shares that would
+/// have taken the same time at the measured speeds, bounded by [`MIN_SHARE`] and [`MAX_SHARE`]
+/// of the even share and aligned to [`CUT_ALIGN`]. Unchanged for too few particles to cut at
+/// that alignment or without a measurement.
+fn rebalanced(starts: &[usize], busy_s: &[f64]) -> Vec<usize> {
+    let threads = starts.len().saturating_sub(1);
+    let n = starts.last().copied().unwrap_or(0);
+    let lens: Vec<f64> = starts.windows(2).map(|w| (w[1] - w[0]) as f64).collect();
+    let measured = busy_s.len() == threads && busy_s.iter().all(|b| b.is_finite() && *b > 0.0) && lens.iter().all(|&l| l > 0.0);
+    if threads < 2 || n < 4 * CUT_ALIGN * threads || !measured {
+        return starts.to_vec();
+    }
+    let speed: Vec<f64> = lens.iter().zip(busy_s).map(|(l, b)| l / b).collect();
+    let total: f64 = speed.iter().sum();
+    let even = n as f64 / threads as f64;
+    let mut next = vec![0];
+    let mut end = 0.0;
+    for t in 0..threads - 1 {
+        let target = n as f64 * speed[t] / total;
+        end += (lens[t] + 0.5 * (target - lens[t])).clamp(MIN_SHARE * even, MAX_SHARE * even);
+        let aligned = (end / CUT_ALIGN as f64).round() as usize * CUT_ALIGN;
+        // at least one aligned block for this thread and each after it
+        let (low, high) = (next[t] + CUT_ALIGN, n - CUT_ALIGN * (threads - 1 - t));
+        next.push(aligned.clamp(low, high));
+    }
+    next.push(n);
+    next
+}
+
+/// A thread's time spent waiting for the others in a region.
+#[derive(Default)]
+struct Waits(std::time::Duration);
+
+impl Waits {
+    fn timed(&mut self, wait: impl FnOnce()) {
+        let t = std::time::Instant::now();
+        wait();
+        self.0 += t.elapsed();
+    }
 }
 
 /// A reusable barrier for a fixed number of threads that spins (then yields, so that an
@@ -220,12 +375,12 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let mut work = std::mem::take(&mut sim.list.work);
     work.resize(n);
     let list = &sim.list;
-    // thread t: particles [t piece, (t + 1) piece), and the pairs whose i lies there
-    let piece_len = n.div_ceil(threads).max(1);
+    // thread t: particles [starts[t], starts[t + 1]), and the pairs whose i lies there
+    let starts = work.cut.starts_for(n, threads, list.builds);
     let first_pair = |a: usize| list.i.partition_point(|&i| (i as usize) < a);
-    let pair_ranges: Vec<std::ops::Range<usize>> = (0..threads).map(|t| first_pair(t * piece_len)..first_pair((t + 1) * piece_len)).collect();
+    let pair_ranges: Vec<std::ops::Range<usize>> = starts.windows(2).map(|w| first_pair(w[0])..first_pair(w[1])).collect();
     if threads > 1 {
-        work.targets.prepare(list, n, piece_len);
+        work.targets.prepare(list, &starts);
     }
     let (kin, targets) = (&work.kin[..], &work.targets);
     let (halo_start, halo_particles, slots): (&[u32], &[u32], &[SharedF64]) = if threads > 1 { (&targets.halo_start, &targets.halo, &targets.slots) } else { (&[], &[], &[]) };
@@ -241,10 +396,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
 
     let mut kick = std::mem::take(&mut work.kick);
     kick.resize(n, [0.0; 2]);
-    let mut particle_pieces = ParticlePiece::split(&mut sim.particles, piece_len, &mut kick);
-    while particle_pieces.len() < threads {
-        particle_pieces.push(ParticlePiece::empty(n));
-    }
+    let particle_pieces = ParticlePiece::split(&mut sim.particles, &starts, &mut kick);
     let mut pair_pieces = Vec::with_capacity(threads);
     let mut contact_pieces: Vec<(CandidatePairs, &mut [f64], &mut [f64])> = Vec::with_capacity(threads);
     let (mut springs_rest, mut record_rest) = (&mut spring[..], &mut sim.pair_forces[..]);
@@ -258,7 +410,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
 
     // the contact candidates of the last run, if they were made for this list and cut
     let mut contact = std::mem::take(&mut work.contact);
-    let key = (list.builds, threads, n, m);
+    let key = (list.builds, m, starts.clone());
     if contact.key != key || contact.lists.len() != threads || contact.x.len() != n || contact.y.len() != n {
         // no candidates for the new list or cut; each thread's arrays are kept for its next choice
         let mut lists = std::mem::take(&mut contact.lists);
@@ -269,8 +421,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let contact_offset = contact.offset;
     let mut lists = std::mem::take(&mut contact.lists).into_iter();
     let (mut x_rest, mut y_rest) = (&mut contact.x[..], &mut contact.y[..]);
-    for _ in 0..threads {
-        let len = piece_len.min(x_rest.len());
+    for w in starts.windows(2) {
+        let len = w[1] - w[0];
         let (xs, xr) = std::mem::take(&mut x_rest).split_at_mut(len);
         let (ys, yr) = std::mem::take(&mut y_rest).split_at_mut(len);
         (x_rest, y_rest) = (xr, yr);
@@ -289,7 +441,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     type Pairs<'a> = (std::ops::Range<usize>, &'a mut [[f64; 2]], &'a mut [PairOutput], &'a [[u32; 2]]);
     type Contact<'a> = (CandidatePairs, &'a mut [f64], &'a mut [f64]);
     type Wall = (Option<TopWall>, Vec<[f64; 2]>);
-    let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs, (mut candidates, xs, ys): Contact| -> (Region, CandidatePairs, Option<f64>, Wall) {
+    let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs, (mut candidates, xs, ys): Contact| -> (Region, CandidatePairs, Option<f64>, Wall, f64) {
         let _guard = PoisonOnPanic(&barrier);
         // the top wall (every thread advances its own copy alike) and this piece's disks of it
         let mut top = wall_start;
@@ -312,6 +464,9 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         // all threads running before the first spin wait (a new thread may wait in the queue of
         // a spinning one's core for milliseconds)
         barrier.wait_yielding();
+        // this thread's busy time in the region: all of it but its waits for the others
+        let clock = std::time::Instant::now();
+        let mut waits = Waits::default();
         // a step's boxes: the one its forces (and the list criterion) see, and the one after it
         let plan = |b: &LeesEdwards| {
             let mut next = b.clone();
@@ -355,7 +510,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 max_u2[k].set(m.list);
                 max_s2[k].set(m.candidates);
             }
-            barrier.wait();
+            waits.timed(|| barrier.wait());
             // the closes of this step publish into the other set
             turn ^= 1;
             let finite_now = &finite[this_turn];
@@ -432,7 +587,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                     start = end;
                 }
                 passes += 1;
-                signals.wait_below(k, passes, &barrier);
+                waits.timed(|| signals.wait_below(k, passes, &barrier));
                 piece.gather_halo(halo_start, halo_particles, slots);
                 for run in &halo {
                     closed = close(&mut piece, run.clone(), closed);
@@ -464,9 +619,9 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             passes += 1;
             if top.is_some() {
                 // the wall's force sums every thread's cross pairs
-                barrier.wait();
+                waits.timed(|| barrier.wait());
             } else {
-                signals.wait_below(k, passes, &barrier);
+                waits.timed(|| signals.wait_below(k, passes, &barrier));
             }
             piece.gather_halo(halo_start, halo_particles, slots);
             if let (Some(top), Some(cross)) = (top.as_mut(), &cross) {
@@ -484,7 +639,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 }
                 let (ok, _) = integrator::close_piece(&mut piece, dt, None, kin);
                 finite[turn][k].store(ok, Ordering::Relaxed);
-                barrier.wait();
+                waits.timed(|| barrier.wait());
                 let exit = if finite[turn].iter().all(|f| f.load(Ordering::Relaxed)) { Exit::Done } else { Exit::NonFinite };
                 break Region { steps: done, exit, boundary: b };
             }
@@ -499,17 +654,20 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             forces_zeroed = true;
         };
         candidates.store_springs(springs);
-        (region, candidates, offset_s, (top, trace))
+        let busy_s = clock.elapsed().saturating_sub(waits.0).as_secs_f64();
+        (region, candidates, offset_s, (top, trace), busy_s)
     };
 
     let args: Vec<_> = particle_pieces.into_iter().zip(pair_pieces).zip(contact_pieces).map(|((piece, pairs), cand)| (piece, pairs, cand)).collect();
     let mut results = on_threads(args, &|k, (piece, pairs, cand)| worker(k, piece, pairs, cand)).into_iter();
-    let Some((result, my_list, offset, (top, trace))) = results.next() else { unreachable!("at least one piece per thread") };
-    let mut lists = vec![my_list];
-    for (theirs, list, _, their_wall) in results {
+    let Some((result, my_list, offset, (top, trace), my_busy_s)) = results.next() else { unreachable!("at least one piece per thread") };
+    let (mut lists, mut busy_s) = (vec![my_list], vec![my_busy_s]);
+    for (theirs, list, _, their_wall, their_busy_s) in results {
         debug_assert_eq!((theirs.steps, theirs.exit, their_wall.0), (result.steps, result.exit, top));
         lists.push(list);
+        busy_s.push(their_busy_s);
     }
+    work.cut.record(&busy_s, result.steps);
     if let (Some((w, t)), Some(top)) = (wall, top) {
         *w = top;
         t.extend(trace);
@@ -766,6 +924,44 @@ mod tests {
                 assert_eq!(h.join().unwrap(), (0..50).map(|r| c + r + 1).sum::<usize>());
             }
         });
+    }
+
+    #[test]
+    fn a_cut_moves_halfway_to_equal_busy_times_within_its_bounds() {
+        // thread 1 took twice as long a particle: equal times need 2/3 : 1/3, halfway is 7/12
+        assert_eq!(rebalanced(&[0, 6000, 12000], &[1.0, 2.0]), vec![0, 7000, 12000]);
+        // equal speeds keep the cut; a cut lands on a multiple of CUT_ALIGN
+        assert_eq!(rebalanced(&[0, 4000, 8000], &[1.0, 1.0]), vec![0, 4000, 8000]);
+        assert_eq!(rebalanced(&[0, 4000, 8000], &[1.0, 1.001])[1] % CUT_ALIGN, 0);
+        // a freak measurement is bounded by MAX_SHARE of the even share
+        assert_eq!(rebalanced(&[0, 4000, 8000], &[1.0, 100.0]), vec![0, 5600, 8000]);
+        // no measurement, or too few particles: unchanged
+        assert_eq!(rebalanced(&[0, 4000, 8000], &[0.0, 1.0]), vec![0, 4000, 8000]);
+        assert_eq!(rebalanced(&[0, 30, 60], &[1.0, 2.0]), vec![0, 30, 60]);
+        // three threads: the fast first one gains, the slow last one loses
+        let next = rebalanced(&[0, 3000, 6000, 9000], &[1.0, 1.5, 2.0]);
+        assert!(next[1] > 3000 && next[2] - next[1] < 3000 && next[2] > 6000 - 3000 / 2, "{next:?}");
+    }
+
+    #[test]
+    fn a_cut_moves_only_at_a_new_list_build_after_enough_steps() {
+        let mut cut = ThreadCut::default();
+        assert_eq!(cut.starts_for(8000, 2, 1), vec![0, 4000, 8000]);
+        cut.record(&[1.0, 2.0], REBALANCE_MIN_STEPS);
+        // the same build: the candidates and targets of this cut still hold
+        assert_eq!(cut.starts_for(8000, 2, 1), vec![0, 4000, 8000]);
+        let moved = cut.starts_for(8000, 2, 2);
+        assert!(moved[1] > 4000, "{moved:?}");
+        // too few steps since: the next build keeps it
+        cut.record(&[1.0, 3.0], REBALANCE_MIN_STEPS - 1);
+        assert_eq!(cut.starts_for(8000, 2, 3), moved);
+        // another thread count or particle count starts even
+        assert_eq!(cut.starts_for(8000, 3, 3), vec![0, 2667, 5334, 8000]);
+        cut.mode = CutMode::Shares(vec![1.0, 3.0]);
+        assert_eq!(cut.starts_for(8000, 2, 3), vec![0, 2000, 8000]);
+        cut.mode = CutMode::Even;
+        cut.record(&[1.0, 3.0], 1000);
+        assert_eq!(cut.starts_for(8000, 2, 4), vec![0, 4000, 8000]);
     }
 
     #[test]

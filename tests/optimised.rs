@@ -7,6 +7,7 @@ use fricjam::contact::ContactLaw;
 use fricjam::forces::Execution;
 use fricjam::prepare;
 use fricjam::simulation::Simulation;
+use fricjam::team::CutMode;
 
 fn sheared(n: usize, phi: f64, rate: f64, mu: f64, seed: u64) -> Simulation {
     let (mut p, mut b) = prepare::random_packing(n, phi, seed).unwrap();
@@ -43,6 +44,9 @@ fn optimised_step_equals_reference_step_bit_for_bit() {
         swept.close_in_sweep_from = 0;
         let mut swept_serial = base.clone().with_execution(Execution::Serial);
         swept_serial.close_in_sweep_from = 0;
+        // a lopsided cut among the threads (the default one follows their measured speeds)
+        let mut lopsided = base.clone().with_execution(Execution::AllThreads);
+        lopsided.list.work.cut.mode = CutMode::Shares(vec![0.15, 0.6, 0.25]);
         let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
         let (mut sliding_seen, mut checked) = (0usize, 0usize);
         for block in 0..30 {
@@ -54,11 +58,13 @@ fn optimised_step_equals_reference_step_bit_for_bit() {
             pool.install(|| parallel.run(40).unwrap());
             pool.install(|| swept.run(40).unwrap());
             swept_serial.run(40).unwrap();
+            pool.install(|| lopsided.run(40).unwrap());
             let r = bits(&reference);
             assert!(bits(&serial) == r, "mu {mu}: serial optimised differs at block {block}");
             assert!(bits(&parallel) == r, "mu {mu}: parallel optimised differs at block {block}");
             assert!(bits(&swept) == r, "mu {mu}: parallel, closing in the pair pass, differs at block {block}");
             assert!(bits(&swept_serial) == r, "mu {mu}: one thread, closing in the pair pass, differs at block {block}");
+            assert!(bits(&lopsided) == r, "mu {mu}: parallel with a lopsided cut differs at block {block}");
             sliding_seen += reference.pair_forces.iter().filter(|o| o.sliding).count();
             checked += 1;
         }
