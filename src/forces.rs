@@ -200,6 +200,9 @@ pub struct Targets {
     /// (list build, pairs) and the pieces' starts these were made for.
     key: (u64, usize),
     starts: Vec<usize>,
+    /// Scratch of [`Targets::prepare`]: each particle's piece and whether it is a halo particle.
+    owner: Vec<u32>,
+    is_halo: Vec<bool>,
 }
 
 impl Targets {
@@ -211,12 +214,20 @@ impl Targets {
         if self.key == key && self.starts == starts && self.code.len() == m {
             return;
         }
-        let owner = |a: u32| starts.partition_point(|&s| s <= a as usize) - 1;
-        let mut halo = vec![false; n];
-        for q in 0..m {
-            if owner(list.i[q]) != owner(list.j[q]) {
-                halo[list.i[q] as usize] = true;
-                halo[list.j[q] as usize] = true;
+        // each particle's piece, looked up (a search per pair end doubled the time of this)
+        self.owner.clear();
+        self.owner.resize(n, 0);
+        for (t, w) in starts.windows(2).enumerate() {
+            self.owner[w[0]..w[1]].fill(t as u32);
+        }
+        let (owner, halo) = (&self.owner, &mut self.is_halo);
+        halo.clear();
+        halo.resize(n, false);
+        for (&a, &c) in list.i.iter().zip(&list.j) {
+            let (a, c) = (a as usize, c as usize);
+            if owner[a] != owner[c] {
+                halo[a] = true;
+                halo[c] = true;
             }
         }
         self.halo.clear();
@@ -229,20 +240,18 @@ impl Targets {
             self.halo_start.push(last + if halo[a] { deg(a) } else { 0 });
         }
         let mut fill: Vec<u32> = self.halo_start[..n].to_vec();
-        self.code.clear();
+        self.code.resize(m, [0, 0]);
         let mut target = |a: u32| {
             let a = a as usize;
             if halo[a] {
                 fill[a] += 1;
                 SLOT | (fill[a] - 1)
             } else {
-                (a - starts[owner(a as u32)]) as u32
+                (a - starts[owner[a] as usize]) as u32
             }
         };
-        for q in 0..m {
-            let ti = target(list.i[q]);
-            let tj = target(list.j[q]);
-            self.code.push([ti, tj]);
+        for ((code, &a), &c) in self.code.iter_mut().zip(&list.i).zip(&list.j) {
+            *code = [target(a), target(c)];
         }
         let slots = 3 * self.halo_start[n] as usize;
         self.slots.resize_with(slots, SharedF64::default);
@@ -252,7 +261,7 @@ impl Targets {
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.code.capacity() * 8 + (self.halo_start.capacity() + self.halo.capacity()) * 4 + self.slots.capacity() * 8
+        self.code.capacity() * 8 + (self.halo_start.capacity() + self.halo.capacity() + self.owner.capacity()) * 4 + self.slots.capacity() * 8 + self.is_halo.capacity()
     }
 }
 
