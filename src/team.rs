@@ -83,9 +83,9 @@ pub struct Region {
 /// pair and particle is computed by the same arithmetic whoever owns it), so it follows the
 /// threads' measured speed: at each new list build, when the contact candidates and halo
 /// targets are made anew anyway, each thread's share moves halfway towards the one that would
-/// have given every thread the same busy time since the last cut ([`rebalanced`]). The
-/// development machine's two threads differ by several percent, and not always the same one
-/// (README, "Speed").
+/// have given every thread the same busy time since the last cut ([`rebalanced`]). On the
+/// development machine the kept helper thread ran its pairs 4-25 % slower than the calling
+/// thread, by an amount that drifts (README, "Speed").
 #[derive(Clone, Debug, Default)]
 pub struct ThreadCut {
     /// Each thread's first particle, then the particle count (threads + 1 entries).
@@ -96,6 +96,7 @@ pub struct ThreadCut {
     /// steps they cover, since the cut was made.
     busy_s: Vec<f64>,
     steps: u64,
+    /// How the cut is made.
     pub mode: CutMode,
 }
 
@@ -118,7 +119,7 @@ const REBALANCE_MIN_STEPS: u64 = 50;
 
 /// The largest share a measured cut gives a thread, and the smallest, as a factor of the even
 /// share: a bound against a freak measurement (on the development machine the measured cut
-/// moved up to about 20 % from even when one of its virtual cores was slowed).
+/// moved up to a third from even while one of its virtual cores was slowed).
 const MAX_SHARE: f64 = 1.4;
 const MIN_SHARE: f64 = 0.6;
 
@@ -179,12 +180,19 @@ fn shares_cut(n: usize, threads: usize, shares: &[f64]) -> Vec<usize> {
     if shares.len() != threads || !shares.iter().all(|s| s.is_finite() && *s > 0.0) || n < threads {
         return even_cut(n, threads);
     }
+    starts_of(shares.iter().map(|share| n as f64 * share / total), n, threads, 1)
+}
+
+/// The starts of pieces of `lens` particles (one per thread but the last, which takes the
+/// rest) among `threads` threads, each end rounded to a multiple of [`CUT_ALIGN`] and kept at
+/// least `least` particles from its neighbours and the ends (`n >= threads * least`).
+fn starts_of(lens: impl Iterator<Item = f64>, n: usize, threads: usize, least: usize) -> Vec<usize> {
     let mut starts = vec![0];
     let mut end = 0.0;
-    for (t, share) in shares[..threads - 1].iter().enumerate() {
-        end += n as f64 * share / total;
+    for (t, len) in lens.take(threads.saturating_sub(1)).enumerate() {
+        end += len;
         let aligned = (end / CUT_ALIGN as f64).round() as usize * CUT_ALIGN;
-        starts.push(aligned.clamp(starts[t] + 1, n - (threads - 1 - t)));
+        starts.push(aligned.clamp(starts[t] + least, n - least * (threads - 1 - t)));
     }
     starts.push(n);
     starts
@@ -192,9 +200,9 @@ fn shares_cut(n: usize, threads: usize, shares: &[f64]) -> Vec<usize> {
 
 /// The cut after `starts`, whose threads were busy for `busy_s`: each share moves halfway
 /// towards n s_t / sum(s) with s_t = (its particles) / (its busy time), the shares that would
-/// have taken the same time at the measured speeds, bounded by [`MIN_SHARE`] and [`MAX_SHARE`]
-/// of the even share and aligned to [`CUT_ALIGN`]. Unchanged for too few particles to cut at
-/// that alignment or without a measurement.
+/// have taken the same time at the measured speeds, each thread's but the last's bounded by
+/// [`MIN_SHARE`] and [`MAX_SHARE`] of the even share, and aligned to [`CUT_ALIGN`]. Unchanged for
+/// too few particles to cut at that alignment or without a measurement.
 fn rebalanced(starts: &[usize], busy_s: &[f64]) -> Vec<usize> {
     let threads = starts.len().saturating_sub(1);
     let n = starts.last().copied().unwrap_or(0);
@@ -206,18 +214,9 @@ fn rebalanced(starts: &[usize], busy_s: &[f64]) -> Vec<usize> {
     let speed: Vec<f64> = lens.iter().zip(busy_s).map(|(l, b)| l / b).collect();
     let total: f64 = speed.iter().sum();
     let even = n as f64 / threads as f64;
-    let mut next = vec![0];
-    let mut end = 0.0;
-    for t in 0..threads - 1 {
-        let target = n as f64 * speed[t] / total;
-        end += (lens[t] + 0.5 * (target - lens[t])).clamp(MIN_SHARE * even, MAX_SHARE * even);
-        let aligned = (end / CUT_ALIGN as f64).round() as usize * CUT_ALIGN;
-        // at least one aligned block for this thread and each after it
-        let (low, high) = (next[t] + CUT_ALIGN, n - CUT_ALIGN * (threads - 1 - t));
-        next.push(aligned.clamp(low, high));
-    }
-    next.push(n);
-    next
+    let moved = lens.iter().zip(&speed).map(|(&len, s)| (len + 0.5 * (n as f64 * s / total - len)).clamp(MIN_SHARE * even, MAX_SHARE * even));
+    // at least one aligned block for each thread
+    starts_of(moved, n, threads, CUT_ALIGN)
 }
 
 /// A thread's time spent waiting for the others in a region.
