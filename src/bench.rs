@@ -390,6 +390,9 @@ pub struct Race {
     /// [`copies_speedup`] after each pair of turns, averaged: what `threads` independent
     /// copies of this scene gave over one meanwhile (the ceiling of `thread_speedup`).
     pub copies_thread_speedup: Option<f64>,
+    /// Each thread's first particle, then N, in the threaded run's last region: the cut follows
+    /// the threads' measured speeds ([`crate::team::ThreadCut`]).
+    pub engine_thread_cut: Vec<usize>,
     pub prepare_s: f64,
 }
 
@@ -447,6 +450,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         engine_1thread_state_hash: single.map(|s| s.state_hash),
         machine_thread_speedup: machine,
         copies_thread_speedup: copies,
+        engine_thread_cut: sim.list.work.cut.starts().to_vec(),
         prepare_s,
     })
 }

@@ -98,6 +98,9 @@ fn threaded_race_also_runs_one_thread_in_turns_and_both_end_in_the_same_state() 
     assert!(copies.is_finite() && copies > 0.0, "copies probe {copies}");
     // the printed speed-up is the ratio of the two printed speeds (round-off only)
     assert!((v["thread_speedup"].as_f64().unwrap() - two / one).abs() <= 1e-12 * two / one);
+    // the threaded run's cut: each thread's first particle, then N, ascending
+    let cut: Vec<u64> = v["engine_thread_cut"].as_array().unwrap().iter().map(|c| c.as_u64().unwrap()).collect();
+    assert!(cut.len() == 3 && cut[0] == 0 && cut[0] < cut[1] && cut[1] < cut[2] && cut[2] == 4000, "cut {cut:?}");
 }
 
 #[test]

@@ -106,6 +106,7 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
             bench::TURN_STEPS
         );
         println!("{} threads over 1 thread: {x:.2}", r.threads);
+        println!("the threads' first particles at the end (the cut follows their measured speeds): {:?}", r.engine_thread_cut);
         if let Some(m) = r.machine_thread_speedup {
             println!("the machine's own {} threads over 1 on independent arithmetic, probed after each pair of turns: {m:.2}", r.threads);
         }
