@@ -150,12 +150,16 @@ pub fn contacts(sim: &Simulation) -> ContactStats {
     let n = sim.particles.len();
     let mut per_particle = vec![0u32; n];
     let (mut nc, mut ns) = (0usize, 0usize);
-    for_each_contact(sim, |c| {
-        nc += 1;
-        ns += c.sliding as usize;
-        per_particle[c.i] += 1;
-        per_particle[c.j] += 1;
-    });
+    // the touching pairs of [`for_each_contact`], counted without a branch on touching (one
+    // pair in three does not touch, and the branch was mispredicted)
+    let list = &sim.list;
+    for (k, o) in sim.pair_forces.iter().enumerate() {
+        let touching = o.touching as usize;
+        nc += touching;
+        ns += touching & o.sliding as usize;
+        per_particle[list.i[k] as usize] += touching as u32;
+        per_particle[list.j[k] as usize] += touching as u32;
+    }
     let (sum_nr, count_nr) = per_particle
         .iter()
         .filter(|&&c| c >= 2)
@@ -186,26 +190,53 @@ pub struct Energies {
 
 pub fn energies(sim: &Simulation) -> Energies {
     let p = &sim.particles;
-    let b = &sim.boundary;
     let mut e = Energies::default();
-    let mut n_bulk = 0usize;
     for k in 0..p.len() {
         if p.role[k] != Role::Bulk {
             continue;
         }
-        n_bulk += 1;
         let m = p.mass[k];
         e.translational_lab += 0.5 * m * (p.vx[k] * p.vx[k] + p.vy[k] * p.vy[k]);
-        let vx = p.vx[k] - b.streaming_vx(p.y[k]);
-        e.translational_peculiar += 0.5 * m * (vx * vx + p.vy[k] * p.vy[k]);
         e.rotational += 0.5 * p.inertia(k) * p.omega[k] * p.omega[k];
     }
     for_each_contact(sim, |c| {
         let overlap = p.radius[c.i] + p.radius[c.j] - (c.dx * c.dx + c.dy * c.dy).sqrt();
         e.elastic += crate::contact::elastic_energy(&sim.law, overlap, sim.list.spring[c.pair]);
     });
-    e.temperature = 2.0 * e.translational_peculiar / (2.0 * n_bulk.max(1) as f64);
+    let n_bulk;
+    (e.translational_peculiar, n_bulk) = peculiar_energy(sim);
+    e.temperature = temperature_of(e.translational_peculiar, n_bulk);
     e
+}
+
+/// The translational kinetic temperature of the bulk particles, [`Energies::temperature`],
+/// without the other sums of [`energies`] (the protocols sample only this, every few steps,
+/// and the elastic energy's pass over the contacts was 0.4 of a sample).
+pub fn temperature(sim: &Simulation) -> f64 {
+    let (peculiar, n_bulk) = peculiar_energy(sim);
+    temperature_of(peculiar, n_bulk)
+}
+
+/// sum 1/2 m |v'|^2 over the bulk particles, v' relative to the streaming profile, and their
+/// count.
+fn peculiar_energy(sim: &Simulation) -> (f64, usize) {
+    let p = &sim.particles;
+    let b = &sim.boundary;
+    let (mut sum, mut n_bulk) = (0.0, 0usize);
+    for k in 0..p.len() {
+        if p.role[k] != Role::Bulk {
+            continue;
+        }
+        n_bulk += 1;
+        let vx = p.vx[k] - b.streaming_vx(p.y[k]);
+        sum += 0.5 * p.mass[k] * (vx * vx + p.vy[k] * p.vy[k]);
+    }
+    (sum, n_bulk)
+}
+
+/// T = sum m |v'|^2 / (2 N) from sum 1/2 m |v'|^2 and N.
+fn temperature_of(peculiar: f64, n_bulk: usize) -> f64 {
+    2.0 * peculiar / (2.0 * n_bulk.max(1) as f64)
 }
 
 /// Total linear momentum and angular momentum about the origin, spins included (bulk only).

@@ -141,3 +141,40 @@ fn stress_over_all_pairs_equals_stress_over_contacts_bit_for_bit() {
         }
     }
 }
+
+#[test]
+fn branch_free_contact_counts_and_the_lone_temperature_equal_their_straightforward_forms() {
+    for mu in [2.0, 0.0] {
+        let mut sim = sheared(512, 0.82, 0.05, mu, 13);
+        let mut sliding_seen = 0;
+        for _ in 0..200 {
+            sim.step().unwrap();
+            // the counts over the contacts visited one by one
+            let n = sim.particles.len();
+            let (mut nc, mut ns, mut per_particle) = (0usize, 0usize, vec![0u32; n]);
+            fricjam::measure::for_each_contact(&sim, |c| {
+                nc += 1;
+                ns += c.sliding as usize;
+                per_particle[c.i] += 1;
+                per_particle[c.j] += 1;
+            });
+            let stats = fricjam::measure::contacts(&sim);
+            assert_eq!((stats.contacts, stats.sliding), (nc, ns), "mu {mu}");
+            let rattler_free: Vec<u32> = per_particle.into_iter().filter(|&c| c >= 2).collect();
+            let z_no_rattlers = rattler_free.iter().map(|&c| c as f64).sum::<f64>() / rattler_free.len() as f64;
+            assert_eq!(stats.z_no_rattlers.to_bits(), z_no_rattlers.to_bits(), "mu {mu}");
+            sliding_seen += ns;
+            // T = sum m |v'|^2 / (2 N) over the bulk, v' relative to the streaming profile
+            let (p, b) = (&sim.particles, &sim.boundary);
+            let bulk: Vec<usize> = (0..n).filter(|&k| p.role[k] == fricjam::state::Role::Bulk).collect();
+            let peculiar = bulk.iter().fold(0.0, |sum, &k| {
+                let vx = p.vx[k] - b.streaming_vx(p.y[k]);
+                sum + 0.5 * p.mass[k] * (vx * vx + p.vy[k] * p.vy[k])
+            });
+            let temperature = 2.0 * peculiar / (2.0 * bulk.len() as f64);
+            assert_eq!(fricjam::measure::temperature(&sim).to_bits(), temperature.to_bits(), "mu {mu}");
+            assert_eq!(fricjam::measure::energies(&sim).temperature.to_bits(), temperature.to_bits(), "mu {mu}");
+        }
+        assert!(mu == 0.0 || sliding_seen > 0, "no sliding contact seen");
+    }
+}

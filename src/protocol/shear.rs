@@ -96,7 +96,7 @@ pub fn run(req: &ShearRequest) -> Result<ShearSummary> {
         pressure.push(s.pressure());
         z.push(c.z);
         sliding.push(c.sliding_fraction);
-        temp.push(measure::energies(sim).temperature);
+        temp.push(measure::temperature(sim));
         Ok(())
     })?;
     let wall_s = t1.elapsed().as_secs_f64();

@@ -73,7 +73,7 @@ impl RateSeries {
         self.z.push(c.z);
         self.z_no_rattlers.push(c.z_no_rattlers);
         self.sliding_fraction.push(c.sliding_fraction);
-        self.temperature.push(measure::energies(sim).temperature);
+        self.temperature.push(measure::temperature(sim));
         let prof = measure::velocity_profile(sim, bins);
         if self.profile_sum.len() != bins {
             self.profile_sum = vec![0.0; bins];
