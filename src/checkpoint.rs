@@ -126,10 +126,11 @@ pub fn read_simulation(g: &hdf5::Group, file: &Path) -> Result<Simulation> {
     list.r_list = a("list_r_list")?;
     list.builds = attr_u64(g, "list_builds", file)?;
     list.sort_particles = attr_u64(g, "list_sort_particles", file)? != 0;
-    if list.j.len() != list.i.len() || list.spring.len() != list.i.len() || list.i.iter().chain(&list.j).any(|&k| k as usize >= n) {
+    // the next build finds each pair's spring among the pairs of its smaller index ([`PairList::rebuild`])
+    let listed_in_order = list.i.windows(2).all(|w| w[0] <= w[1]) && list.i.iter().zip(&list.j).all(|(a, c)| a < c);
+    if list.j.len() != list.i.len() || list.spring.len() != list.i.len() || list.i.iter().chain(&list.j).any(|&k| k as usize >= n) || !listed_in_order {
         return Err(Error::data(file.display(), "checkpoint pair list is inconsistent"));
     }
-    list.build_incidence(n);
     Ok(Simulation {
         particles,
         boundary,

@@ -200,9 +200,11 @@ pub struct Targets {
     /// (list build, pairs) and the pieces' starts these were made for.
     key: (u64, usize),
     starts: Vec<usize>,
-    /// Scratch of [`Targets::prepare`]: each particle's piece and whether it is a halo particle.
+    /// Scratch of [`Targets::prepare`]: each particle's piece, whether it is a halo particle,
+    /// and its number of pairs.
     owner: Vec<u32>,
     is_halo: Vec<bool>,
+    degree: Vec<u32>,
 }
 
 impl Targets {
@@ -220,24 +222,27 @@ impl Targets {
         for (t, w) in starts.windows(2).enumerate() {
             self.owner[w[0]..w[1]].fill(t as u32);
         }
-        let (owner, halo) = (&self.owner, &mut self.is_halo);
+        let (owner, halo, degree) = (&self.owner, &mut self.is_halo, &mut self.degree);
         halo.clear();
         halo.resize(n, false);
+        degree.clear();
+        degree.resize(n, 0);
         for (&a, &c) in list.i.iter().zip(&list.j) {
             let (a, c) = (a as usize, c as usize);
             if owner[a] != owner[c] {
                 halo[a] = true;
                 halo[c] = true;
             }
+            degree[a] += 1;
+            degree[c] += 1;
         }
         self.halo.clear();
         self.halo.extend((0..n as u32).filter(|&a| halo[a as usize]));
-        let deg = |a: usize| list.incidence_start[a + 1] - list.incidence_start[a];
         self.halo_start.clear();
         self.halo_start.push(0);
         for a in 0..n {
             let last = self.halo_start[a];
-            self.halo_start.push(last + if halo[a] { deg(a) } else { 0 });
+            self.halo_start.push(last + if halo[a] { degree[a] } else { 0 });
         }
         let mut fill: Vec<u32> = self.halo_start[..n].to_vec();
         self.code.resize(m, [0, 0]);
@@ -261,7 +266,7 @@ impl Targets {
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.code.capacity() * 8 + (self.halo_start.capacity() + self.halo.capacity() + self.owner.capacity()) * 4 + self.slots.capacity() * 8 + self.is_halo.capacity()
+        self.code.capacity() * 8 + (self.halo_start.capacity() + self.halo.capacity() + self.owner.capacity() + self.degree.capacity()) * 4 + self.slots.capacity() * 8 + self.is_halo.capacity()
     }
 }
 
@@ -1457,6 +1462,7 @@ pub fn compute_reference(
     out: &mut Vec<PairOutput>,
 ) {
     out.resize(list.len(), PairOutput::default());
+    list.ensure_incidence(p.len());
     for q in 0..list.len() {
         let (a, c) = (list.i[q] as usize, list.j[q] as usize);
         let input = PairInput {

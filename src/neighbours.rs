@@ -13,7 +13,8 @@
 use crate::boundary::{Image, LeesEdwards};
 use crate::state::Particles;
 
-/// The Verlet pair list with the per-pair contact history and the per-particle incidence.
+/// The Verlet pair list with the per-pair contact history (and, for the reference force
+/// routine only, the per-particle incidence).
 #[derive(Clone, Debug, Default)]
 pub struct PairList {
     pub i: Vec<u32>,
@@ -24,9 +25,13 @@ pub struct PairList {
     /// Tangential spring xi of each pair, oriented i-j.
     pub spring: Vec<[f64; 2]>,
     /// Per particle, the pairs it belongs to: entries `(pair << 1) | (1 if it is j)`, in pair
-    /// order, for particle k in `incidence[incidence_start[k]..incidence_start[k + 1]]`.
+    /// order, for particle k in `incidence[incidence_start[k]..incidence_start[k + 1]]`. Made on
+    /// demand ([`PairList::ensure_incidence`]) by the reference force routine, the only reader: a
+    /// build no longer makes it (it took 140-170 us of a 1.1-1.6 ms build on the race's scene).
     pub incidence_start: Vec<u32>,
     pub incidence: Vec<u32>,
+    /// (list build, pairs, particles) the incidence was made for.
+    incidence_for: Option<(u64, usize, usize)>,
     /// The list covers pairs with |r_ij| < a_i + a_j + skin.
     pub skin: f64,
     /// Largest listed distance, 2 a_max + skin.
@@ -100,19 +105,29 @@ impl PairList {
     }
 
     /// Wrap particles into the box, then build the list and carry the springs over, on the
-    /// calling thread (splitting the search over the rayon pool was slower on every size
-    /// measured, README "Speed").
+    /// calling thread ([`PairList::rebuild_on`] with one thread).
     pub fn rebuild(&mut self, p: &mut Particles, b: &mut LeesEdwards) {
+        self.rebuild_on(p, b, 1);
+    }
+
+    /// [`PairList::rebuild`] with the cell search and the springs' carry-over split over
+    /// `threads` threads ([`crate::team::on_threads`], the step's kept helpers), each taking a
+    /// range of the sorted particles and their pairs: the pairs come out in the order of their
+    /// i either way, so the list is the same for any thread count. The cell keys, the sort and
+    /// the permutation stay on the calling thread.
+    pub fn rebuild_on(&mut self, p: &mut Particles, b: &mut LeesEdwards, threads: usize) {
         let (old_i, old_j, old_spring) = (std::mem::take(&mut self.i), std::mem::take(&mut self.j), std::mem::take(&mut self.spring));
         b.wrap_all(&mut p.x, &mut p.y, &mut p.vx);
         b.wrap_offset();
         self.r_list = 2.0 * p.max_radius() + self.skin;
         let ncx = (b.lx / self.r_list).floor() as usize;
         let ncy = (b.ly / self.r_list).floor() as usize;
-        let mut order = None;
-        let found = if ncx >= 3 && ncy >= 3 {
-            let mut keys: Vec<u32> = (0..p.len()).map(|k| cell_key(p.x[k], p.y[k], b, ncx, ncy)).collect();
+        let n = p.len();
+        let skin = self.skin;
+        let (found, spring) = if ncx >= 3 && ncy >= 3 {
+            let mut keys: Vec<u32> = (0..n).map(|k| cell_key(p.x[k], p.y[k], b, ncx, ncy)).collect();
             let (start, by_cell) = counting_sort(&keys, ncx * ncy);
+            let mut order = None;
             let members = if self.sort_particles {
                 // stable reorder by cell: afterwards a cell's particles are one index range
                 if by_cell.iter().enumerate().any(|(a, &k)| a != k as usize) {
@@ -125,31 +140,51 @@ impl PairList {
             } else {
                 Some(&by_cell[..])
             };
+            let (p, b): (&Particles, &LeesEdwards) = (p, b);
             let cells = Cells { ncx, ncy, keys: &keys, start: &start, members };
-            cells.search(p, b, self.skin)
+            let old = OldPairs::new(&old_i, &old_j, &old_spring, order.as_deref(), n);
+            // the caller's thread count already leaves out threads that cost more than they save
+            // ([`crate::forces::Execution::threads_for`])
+            let pieces = threads.clamp(1, n.max(1));
+            let ranges: Vec<std::ops::Range<usize>> = (0..pieces).map(|t| t * n / pieces..(t + 1) * n / pieces).collect();
+            let parts = crate::team::on_threads(ranges, &|t, range| {
+                // the first piece's arrays become the list's: room for all of it, as one search
+                let mut found = Found::with_capacity(PAIRS_PER_PARTICLE * if t == 0 { n } else { range.len() });
+                cells.search(p, b, skin, range, &mut found);
+                let mut spring = Vec::with_capacity(found.i.capacity());
+                spring.extend(found.i.iter().zip(&found.j).map(|(&a, &c)| old.spring_of(a, c)));
+                (found, spring)
+            });
+            let mut parts = parts.into_iter();
+            let Some((mut found, mut spring)) = parts.next() else { unreachable!("at least one piece") };
+            for (f, s) in parts {
+                found.append(&f);
+                spring.extend_from_slice(&s);
+            }
+            (found, spring)
         } else {
-            search_brute_force(p, b, self.skin)
+            let found = search_brute_force(p, b, skin);
+            let old = OldPairs::new(&old_i, &old_j, &old_spring, None, n);
+            let spring = found.i.iter().zip(&found.j).map(|(&a, &c)| old.spring_of(a, c)).collect();
+            (found, spring)
         };
         (self.i, self.j, self.image_x, self.image_y) = (found.i, found.j, found.image_x, found.image_y);
-        // old index -> new index (the sort's inverse)
-        let new_index = order.map(|order| {
-            let mut inv = vec![0u32; order.len()];
-            for (k, &o) in order.iter().enumerate() {
-                inv[o] = k as u32;
-            }
-            inv
-        });
-        let old = SpringsByIndex::new(&old_i, &old_j, &old_spring, new_index.as_deref(), p.len());
-        let (i, j) = (&self.i, &self.j);
-        self.spring = (0..i.len()).map(|k| old.spring_of(i[k], j[k])).collect();
-        self.build_incidence(p.len());
+        self.spring = spring;
         self.x0 = p.x.clone();
         self.y0 = p.y.clone();
         self.offset0 = b.offset;
         self.builds += 1;
     }
 
-    /// Rebuild the per-particle incidence from the pair arrays (also used after a restore).
+    /// Make the per-particle incidence of `n` particles unless it is already that of this list
+    /// build.
+    pub fn ensure_incidence(&mut self, n: usize) {
+        if self.incidence_for != Some((self.builds, self.i.len(), n)) {
+            self.build_incidence(n);
+        }
+    }
+
+    /// Make the per-particle incidence of `n` particles from the pair arrays.
     pub fn build_incidence(&mut self, n: usize) {
         let mut start = vec![0u32; n + 1];
         for k in 0..self.i.len() {
@@ -170,8 +205,13 @@ impl PairList {
         }
         self.incidence_start = start;
         self.incidence = inc;
+        self.incidence_for = Some((self.builds, self.i.len(), n));
     }
 }
+
+/// A capacity hint, a little above the 3.2 listed pairs per disk of a dense packing at the
+/// default skin.
+const PAIRS_PER_PARTICLE: usize = 4;
 
 /// The pairs a search found, in list order.
 #[derive(Default)]
@@ -185,6 +225,14 @@ struct Found {
 impl Found {
     fn with_capacity(pairs: usize) -> Self {
         Found { i: Vec::with_capacity(pairs), j: Vec::with_capacity(pairs), image_x: Vec::with_capacity(pairs), image_y: Vec::with_capacity(pairs) }
+    }
+
+    /// The pairs of `more` after these.
+    fn append(&mut self, more: &Found) {
+        self.i.extend_from_slice(&more.i);
+        self.j.extend_from_slice(&more.j);
+        self.image_x.extend_from_slice(&more.image_x);
+        self.image_y.extend_from_slice(&more.image_y);
     }
 
     /// List the pair (a, c) with displacement (dx, dy) to c's image `im` if it is within the
@@ -261,16 +309,13 @@ struct Cells<'a> {
 }
 
 impl Cells<'_> {
-    /// The listed pairs (a, m > a) of all particles a. Each a meets its
-    /// neighbours in the same order: rows below to above, columns left to right, m ascending.
-    fn search(&self, p: &Particles, b: &LeesEdwards, skin: f64) -> Found {
+    /// The listed pairs (a, m > a) of the particles a in `range`, after those in `found`. Each a
+    /// meets its neighbours in the same order: rows below to above, columns left to right, m
+    /// ascending.
+    fn search(&self, p: &Particles, b: &LeesEdwards, skin: f64, range: std::ops::Range<usize>, found: &mut Found) {
         let (ncx, ncy, start) = (self.ncx, self.ncy, self.start);
         let wx = b.lx / ncx as f64;
-        // a capacity hint, a little above the 3.2 listed pairs per disk of a dense packing at
-        // the default skin
-        let pairs_per_particle = 4;
-        let mut found = Found::with_capacity(pairs_per_particle * p.len());
-        for a in 0..p.len() {
+        for a in range {
             let (xa, ya) = (p.x[a], p.y[a]);
             let cy = (self.keys[a] as usize / ncx) as isize;
             for dyc in -1isize..=1 {
@@ -331,7 +376,6 @@ impl Cells<'_> {
                 }
             }
         }
-        found
     }
 }
 
@@ -348,42 +392,51 @@ fn wrap_column(c: isize, ncx: usize) -> (usize, i32) {
     }
 }
 
-/// The nonzero springs of the previous list, by the particles' new indices (a particle keeps
-/// its identity through the sort, so its springs follow it), oriented from the smaller index
-/// to the larger: for index k, the entries `other[start[k]..start[k + 1]]` with their springs
-/// (a counting sort, no hashing; a disk has a handful of contacts).
-struct SpringsByIndex {
+/// The previous list's pairs, looked up by the particles' new indices (a particle keeps its
+/// identity through the sort, so its springs follow it). That list was sorted by its i < j,
+/// so the old pair of two particles is among the pairs of the smaller of their old indices:
+/// `j[start[k]..start[k + 1]]` for old index k, a handful of pairs. (The index this replaced
+/// sorted the nonzero old springs by new index first: 280-300 us of a 1.2-1.4 ms build on the
+/// race's scene, and its lookups as long as these.)
+struct OldPairs<'a> {
     start: Vec<u32>,
-    other: Vec<u32>,
-    spring: Vec<[f64; 2]>,
+    j: &'a [u32],
+    spring: &'a [[f64; 2]],
+    /// New index -> old index (None: unchanged).
+    old_index: Option<&'a [usize]>,
 }
 
-impl SpringsByIndex {
-    /// From the old pairs (old indices) and the map old index -> new index (None: unchanged).
-    fn new(li: &[u32], lj: &[u32], springs: &[[f64; 2]], new_index: Option<&[u32]>, n: usize) -> Self {
-        let index = |a: u32| new_index.map_or(a, |m| m[a as usize]);
-        let key = |k: usize| {
-            let (a, c) = (index(li[k]), index(lj[k]));
-            let s = springs[k];
-            if a < c { (a, c, s) } else { (c, a, [-s[0], -s[1]]) }
-        };
-        let live: Vec<usize> = (0..springs.len().min(li.len())).filter(|&k| springs[k] != [0.0, 0.0]).collect();
-        let keyed: Vec<(u32, u32, [f64; 2])> = live.iter().map(|&k| key(k)).collect();
-        let lows: Vec<u32> = keyed.iter().map(|e| e.0).collect();
-        let (start, order) = counting_sort(&lows, n);
-        let other = order.iter().map(|&e| keyed[e as usize].1).collect();
-        let spring = order.iter().map(|&e| keyed[e as usize].2).collect();
-        SpringsByIndex { start, other, spring }
+impl<'a> OldPairs<'a> {
+    /// From the old pairs (old indices, sorted by i) and the map new index -> old index of `n` particles.
+    fn new(i: &[u32], j: &'a [u32], spring: &'a [[f64; 2]], old_index: Option<&'a [usize]>, n: usize) -> Self {
+        debug_assert!(i.windows(2).all(|w| w[0] <= w[1]), "a list is sorted by i");
+        let mut start = vec![0u32; n + 1];
+        for &a in i {
+            start[a as usize + 1] += 1;
+        }
+        for k in 0..n {
+            start[k + 1] += start[k];
+        }
+        OldPairs { start, j, spring, old_index }
     }
 
-    /// The spring of the new pair (a, c), oriented a-c; zero for a pair without one.
+    /// The spring of the new pair (a, c), oriented a-c: the old pair's, turned round if the sort
+    /// swapped the two's order; zero for a pair that was not listed or had no spring (+0, also
+    /// where the old one was -0 or turned round).
+    #[inline]
     fn spring_of(&self, a: u32, c: u32) -> [f64; 2] {
-        let (lo, hi) = (a.min(c), a.max(c));
-        let r = &self.start[lo as usize..lo as usize + 2];
-        match (r[0] as usize..r[1] as usize).find(|&e| self.other[e] == hi) {
-            Some(e) if a < c => self.spring[e],
-            Some(e) => [-self.spring[e][0], -self.spring[e][1]],
-            None => [0.0, 0.0],
+        let (oa, oc) = self.old_index.map_or((a, c), |o| (o[a as usize] as u32, o[c as usize] as u32));
+        let (lo, hi) = (oa.min(oc), oa.max(oc));
+        let (from, to) = (self.start[lo as usize] as usize, self.start[lo as usize + 1] as usize);
+        match (from..to).find(|&e| self.j[e] == hi).and_then(|e| self.spring.get(e)) {
+            Some(&s) if s != [0.0, 0.0] => {
+                if oa < oc {
+                    s
+                } else {
+                    [-s[0], -s[1]]
+                }
+            }
+            _ => [0.0, 0.0],
         }
     }
 }
@@ -471,6 +524,52 @@ mod tests {
                 assert_eq!(pair_set(&found), pair_set(&brute), "offset {offset}, skin {skin}, sorted {sort}");
             }
         }
+    }
+
+    #[test]
+    fn springs_follow_their_particles_through_the_sort() {
+        // the straightforward carry-over: each spring by the unordered pair of particle ids,
+        // oriented from the lower id; a pair not listed before, or with a zero spring, gets +0
+        let (mut p, mut b) = crate::prepare::random_packing(400, 0.8, 5).unwrap();
+        let mut list = PairList::new(0.5);
+        list.rebuild(&mut p, &mut b);
+        // some springs zero, some -0, the rest distinct values
+        for (k, s) in list.spring.iter_mut().enumerate() {
+            *s = match k % 5 {
+                0 => [0.0, 0.0],
+                1 => [-0.0, -0.0],
+                _ => [0.01 * k as f64, -0.003 * k as f64],
+            };
+        }
+        let mut by_ids = std::collections::HashMap::new();
+        for k in 0..list.len() {
+            let (a, c) = (p.id[list.i[k] as usize], p.id[list.j[k] as usize]);
+            let s = list.spring[k];
+            by_ids.insert((a.min(c), a.max(c)), if a < c { s } else { [-s[0], -s[1]] });
+        }
+        // move the disks enough that the sort reorders them and the list changes
+        for k in 0..p.len() {
+            p.x[k] += 0.4 * ((k * 7919 % 13) as f64 / 13.0 - 0.5);
+            p.y[k] += 0.4 * ((k * 104729 % 11) as f64 / 11.0 - 0.5);
+        }
+        let ids_before = p.id.clone();
+        list.rebuild(&mut p, &mut b);
+        assert_ne!(p.id, ids_before, "the sort must reorder the disks");
+        let (mut carried, mut turned) = (0, 0);
+        for k in 0..list.len() {
+            let (a, c) = (p.id[list.i[k] as usize], p.id[list.j[k] as usize]);
+            let expected = match by_ids.get(&(a.min(c), a.max(c))) {
+                Some(s) if *s != [0.0, 0.0] => {
+                    carried += 1;
+                    turned += usize::from(a > c);
+                    if a < c { *s } else { [-s[0], -s[1]] }
+                }
+                _ => [0.0, 0.0],
+            };
+            let bits = |s: [f64; 2]| s.map(f64::to_bits);
+            assert_eq!(bits(list.spring[k]), bits(expected), "pair {k} (ids {a}, {c})");
+        }
+        assert!(carried > 300 && turned > 10, "{carried} springs carried, {turned} turned round");
     }
 
     #[test]

@@ -172,7 +172,7 @@ impl Simulation {
                 team::Exit::NonFinite => return self.check_finite(),
                 team::Exit::Rebuild => {
                     // the region's box is the interrupted step's (advanced unless the tilt lags)
-                    self.list.rebuild(&mut self.particles, &mut self.boundary);
+                    self.list.rebuild_on(&mut self.particles, &mut self.boundary, threads);
                     mid = true;
                 }
             }

@@ -36,8 +36,9 @@
 //!
 //! Every pair and particle is computed by the same arithmetic whoever owns it, so the result
 //! is bit-identical for any thread count. A region ends when its steps are done, when the
-//! displacement criterion asks for a list build (serial, done by the caller between regions,
-//! which then resumes the step at its pair pass), or when a state is not finite (read after
+//! displacement criterion asks for a list build (done by the caller between regions, its cell
+//! search and spring carry-over split over the same threads by [`on_threads`], after which the
+//! caller resumes the step at its pair pass), or when a state is not finite (read after
 //! the next barrier, so a region that stops there has also opened the next step). Spin
 //! barriers cost well under a microsecond; a thread wake-up per pass (a thread pool's
 //! fork-join) costs tens.
@@ -686,7 +687,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
 /// on the development machine (2 threads: spawn 50, start 45, join 60-100), against the
 /// region's 10 ms. Calls that find the helpers in use (tests running side by side) start
 /// threads of their own. A panic in any `f` is resumed on the caller after all have returned.
-fn on_threads<A: Send, R: Send>(args: Vec<A>, f: &(dyn Fn(usize, A) -> R + Sync)) -> Vec<R> {
+pub(crate) fn on_threads<A: Send, R: Send>(args: Vec<A>, f: &(dyn Fn(usize, A) -> R + Sync)) -> Vec<R> {
     let threads = args.len();
     let mut args = args.into_iter();
     let Some(first) = args.next() else { return Vec::new() };
