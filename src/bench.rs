@@ -163,20 +163,34 @@ impl Tally {
 /// turns of [`TURN_STEPS`]: each turn of one sits next to a turn of the other, so a drift of
 /// the machine's speed over the minutes falls on both alike and their ratio is fair. After
 /// each pair of turns, [`machine_speedup`] and [`copies_speedup`] (on copies of `b`) on
-/// `threads` threads; returns their means too.
-pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, threads: usize) -> Result<(EngineRun, EngineRun, f64, f64)> {
+/// `threads` threads.
+pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, threads: usize) -> Result<Turns> {
     let (mut ta, mut tb) = (Tally::new(a, steps), Tally::new(b, steps));
-    let (mut done, mut probes, mut copies) = (0, Vec::new(), Vec::new());
+    let (mut done, mut probes, mut copies, mut b_over_a) = (0, Vec::new(), Vec::new(), Vec::new());
     while done < steps {
         let turn = TURN_STEPS.min(steps - done);
+        let (wa, wb) = (ta.wall_s, tb.wall_s);
         ta.run(a, turn)?;
         tb.run(b, turn)?;
+        b_over_a.push((tb.wall_s - wb) / (ta.wall_s - wa));
         probes.push(machine_speedup(threads));
         copies.push(copies_speedup(b, threads, COPY_STEPS)?);
         done += turn;
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-    Ok((ta.finish(a), tb.finish(b), mean(&probes), mean(&copies)))
+    Ok(Turns { a: ta.finish(a), b: tb.finish(b), machine_speedup: mean(&probes), copies_speedup: mean(&copies), b_over_a })
+}
+
+/// What [`run_engines_in_turns`] measured.
+pub struct Turns {
+    pub a: EngineRun,
+    pub b: EngineRun,
+    /// The means of the probes after each pair of turns.
+    pub machine_speedup: f64,
+    pub copies_speedup: f64,
+    /// Each pair of turns' wall time of `b` over that of `a` (a's speed-up in that pair), in
+    /// order: how much the machine moved during the runs.
+    pub b_over_a: Vec<f64>,
 }
 
 /// Steps of each run of [`copies_speedup`]: a tenth of a turn. With both probes after each pair
@@ -384,6 +398,9 @@ pub struct Race {
     pub engine_1thread_atom_steps_per_s: Option<f64>,
     pub engine_1thread_state_hash: Option<String>,
     pub thread_speedup: Option<f64>,
+    /// The speed-up in each pair of turns, in order (`thread_speedup` is that of their sums):
+    /// its spread is the machine's drift during the race. Empty on one thread.
+    pub thread_speedup_by_turns: Vec<f64>,
     /// [`machine_speedup`] after each pair of turns, averaged: what the machine itself gave
     /// `threads` threads over one meanwhile.
     pub machine_thread_speedup: Option<f64>,
@@ -418,13 +435,16 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
     let (e, single) = if threads > 1 {
         let mut one = sim.clone();
         one.execution = Execution::Serial;
-        let (e, single, machine, copies) = run_engines_in_turns(&mut sim, &mut one, req.steps, threads)?;
-        (e, Some((single, (machine, copies))))
+        let turns = run_engines_in_turns(&mut sim, &mut one, req.steps, threads)?;
+        (turns.a, Some((turns.b, (turns.machine_speedup, turns.copies_speedup, turns.b_over_a))))
     } else {
         (run_engine(&mut sim, req.steps)?, None)
     };
     let (single, probes) = single.unzip();
-    let (machine, copies) = probes.unzip();
+    let (machine, copies, by_turns) = match probes {
+        Some((m, c, t)) => (Some(m), Some(c), t),
+        None => (None, None, Vec::new()),
+    };
     let best = lammps.iter().map(|l| l.atom_steps_per_s).fold(f64::NAN, f64::max);
     let get = |r: usize, f: fn(&LammpsRun) -> f64| lammps.iter().find(|l| l.ranks == r).map(f);
     Ok(Race {
@@ -447,6 +467,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         ratio_vs_best_lammps: if against_lammps { Some(e.atom_steps_per_s / best) } else { None },
         engine_1thread_atom_steps_per_s: single.as_ref().map(|s| s.atom_steps_per_s),
         thread_speedup: single.as_ref().map(|s| e.atom_steps_per_s / s.atom_steps_per_s),
+        thread_speedup_by_turns: by_turns,
         engine_1thread_state_hash: single.map(|s| s.state_hash),
         machine_thread_speedup: machine,
         copies_thread_speedup: copies,

@@ -97,7 +97,14 @@ fn threaded_race_also_runs_one_thread_in_turns_and_both_end_in_the_same_state() 
     let copies = v["copies_thread_speedup"].as_f64().unwrap();
     assert!(copies.is_finite() && copies > 0.0, "copies probe {copies}");
     // the printed speed-up is the ratio of the two printed speeds (round-off only)
-    assert!((v["thread_speedup"].as_f64().unwrap() - two / one).abs() <= 1e-12 * two / one);
+    let speedup = v["thread_speedup"].as_f64().unwrap();
+    assert!((speedup - two / one).abs() <= 1e-12 * two / one);
+    // one speed-up per pair of turns (a turn of 500 steps and one of 100); that of the sums is
+    // a weighted mean of them, so it lies between their least and most (round-off only)
+    let by_turns: Vec<f64> = v["thread_speedup_by_turns"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert_eq!(by_turns.len(), 2);
+    let (lo, hi) = by_turns.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+    assert!(lo > 0.0 && lo <= speedup * (1.0 + 1e-12) && speedup <= hi * (1.0 + 1e-12), "{speedup} outside {by_turns:?}");
     // the threaded run's cut: each thread's first particle, then N, ascending
     let cut: Vec<u64> = v["engine_thread_cut"].as_array().unwrap().iter().map(|c| c.as_u64().unwrap()).collect();
     assert!(cut.len() == 3 && cut[0] == 0 && cut[0] < cut[1] && cut[1] < cut[2] && cut[2] == 4000, "cut {cut:?}");

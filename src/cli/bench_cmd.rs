@@ -85,6 +85,13 @@ pub fn run(a: BenchArgs) -> crate::Result<()> {
     })
 }
 
+/// Least, median (the upper one of an even count) and most of `v`, if any.
+fn spread(v: &[f64]) -> Option<(f64, f64, f64)> {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    Some((*s.first()?, s[s.len() / 2], *s.last()?))
+}
+
 fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate::Result<()> {
     let r = bench::race(req, against, threads)?;
     if json {
@@ -106,6 +113,9 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
             bench::TURN_STEPS
         );
         println!("{} threads over 1 thread: {x:.2}", r.threads);
+        if let Some((lo, mid, hi)) = spread(&r.thread_speedup_by_turns) {
+            println!("  in each pair of turns ({} pairs): least {lo:.2}, median {mid:.2}, most {hi:.2}", r.thread_speedup_by_turns.len());
+        }
         println!("the threads' first particles at the end (the cut follows their measured speeds): {:?}", r.engine_thread_cut);
         if let Some(m) = r.machine_thread_speedup {
             println!("the machine's own {} threads over 1 on independent arithmetic, probed after each pair of turns: {m:.2}", r.threads);
