@@ -152,7 +152,7 @@ impl PairList {
                 let mut found = Found::with_capacity(PAIRS_PER_PARTICLE * if t == 0 { n } else { range.len() });
                 cells.search(p, b, skin, range, &mut found);
                 let mut spring = Vec::with_capacity(found.i.capacity());
-                spring.extend(found.i.iter().zip(&found.j).map(|(&a, &c)| old.spring_of(a, c)));
+                spring.extend(old.springs_of(&found));
                 (found, spring)
             });
             let mut parts = parts.into_iter();
@@ -165,7 +165,7 @@ impl PairList {
         } else {
             let found = search_brute_force(p, b, skin);
             let old = OldPairs::new(&old_i, &old_j, &old_spring, None, n);
-            let spring = found.i.iter().zip(&found.j).map(|(&a, &c)| old.spring_of(a, c)).collect();
+            let spring = old.springs_of(&found).collect();
             (found, spring)
         };
         (self.i, self.j, self.image_x, self.image_y) = (found.i, found.j, found.image_x, found.image_y);
@@ -418,6 +418,11 @@ impl<'a> OldPairs<'a> {
             start[k + 1] += start[k];
         }
         OldPairs { start, j, spring, old_index }
+    }
+
+    /// The springs of the new pairs `found`, in order ([`OldPairs::spring_of`]).
+    fn springs_of<'f>(&'f self, found: &'f Found) -> impl Iterator<Item = [f64; 2]> + 'f {
+        found.i.iter().zip(&found.j).map(|(&a, &c)| self.spring_of(a, c))
     }
 
     /// The spring of the new pair (a, c), oriented a-c: the old pair's, turned round if the sort
