@@ -149,3 +149,42 @@ pub fn read_simulation(g: &hdf5::Group, file: &Path) -> Result<Simulation> {
         close_in_sweep_from: crate::team::CLOSE_IN_SWEEP_FROM,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{read_simulation, write_simulation};
+    use crate::simulation::Simulation;
+
+    /// `sim` written to a new HDF5 file and read back.
+    fn round_trip(sim: &Simulation, dir: &std::path::Path, name: &str) -> crate::Result<Simulation> {
+        let path = dir.join(name);
+        let file = hdf5::File::create(&path).unwrap();
+        write_simulation(&file, sim)?;
+        read_simulation(&file, &path)
+    }
+
+    #[test]
+    fn a_pair_list_out_of_build_order_is_rejected() {
+        let (p, b) = crate::prepare::random_packing(200, 0.8, 2).unwrap();
+        let sim = Simulation::new(p, b, crate::contact::ContactLaw::default(), 0.05, 0.5).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let back = round_trip(&sim, dir.path(), "ok.h5").unwrap();
+        assert_eq!((back.list.i.clone(), back.list.j.clone()), (sim.list.i.clone(), sim.list.j.clone()));
+        // the same pairs in reverse order (each pair's arrays kept together), and one pair turned round
+        let mut reversed = sim.clone();
+        let l = &mut reversed.list;
+        for v in [&mut l.i, &mut l.j] {
+            v.reverse();
+        }
+        l.image_x.reverse();
+        l.image_y.reverse();
+        l.spring.reverse();
+        let mut turned = sim.clone();
+        let l = &mut turned.list;
+        (l.i[0], l.j[0]) = (l.j[0], l.i[0]);
+        for (bad, name) in [(reversed, "reversed.h5"), (turned, "turned.h5")] {
+            let message = round_trip(&bad, dir.path(), name).err().map(|e| e.to_string()).unwrap_or_default();
+            assert!(message.contains("sorted by i with i < j") && message.contains(name), "{name}: {message:?}");
+        }
+    }
+}
