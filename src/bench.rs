@@ -162,23 +162,33 @@ impl Tally {
 /// Two engine runs of `steps` steps each (`a` on the pool's threads, `b` on one, say), taking
 /// turns of [`TURN_STEPS`]: each turn of one sits next to a turn of the other, so a drift of
 /// the machine's speed over the minutes falls on both alike and their ratio is fair. After
-/// each pair of turns, [`machine_speedup`] and [`copies_speedup`] (on copies of `b`) on
-/// `threads` threads.
+/// each pair of turns, a turn of `threads` independent copies of `b` at once, one thread each
+/// ([`copies_turn`]), then [`machine_speedup`] and [`copies_speedup`] on `threads` threads.
 pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, threads: usize) -> Result<Turns> {
     let (mut ta, mut tb) = (Tally::new(a, steps), Tally::new(b, steps));
     let (mut done, mut probes, mut copies, mut b_over_a) = (0, Vec::new(), Vec::new(), Vec::new());
+    let mut free: Vec<Simulation> = (0..threads).map(|_| b.clone().with_execution(Execution::Serial)).collect();
+    let mut free_s = 0.0;
     while done < steps {
         let turn = TURN_STEPS.min(steps - done);
         let (wa, wb) = (ta.wall_s, tb.wall_s);
         ta.run(a, turn)?;
         tb.run(b, turn)?;
         b_over_a.push((tb.wall_s - wb) / (ta.wall_s - wa));
+        free_s += copies_turn(&mut free, turn)?;
         probes.push(machine_speedup(threads));
         copies.push(copies_speedup(b, threads, COPY_STEPS)?);
         done += turn;
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-    Ok(Turns { a: ta.finish(a), b: tb.finish(b), machine_speedup: mean(&probes), copies_speedup: mean(&copies), b_over_a })
+    Ok(Turns {
+        copies_in_turns_speedup: threads as f64 * tb.wall_s / free_s,
+        a: ta.finish(a),
+        b: tb.finish(b),
+        machine_speedup: mean(&probes),
+        copies_speedup: mean(&copies),
+        b_over_a,
+    })
 }
 
 /// What [`run_engines_in_turns`] measured.
@@ -188,9 +198,31 @@ pub struct Turns {
     /// The means of the probes after each pair of turns.
     pub machine_speedup: f64,
     pub copies_speedup: f64,
+    /// threads x (b's wall time) / (the copies' turns' wall time): what `threads` independent
+    /// one-thread copies of `b` gave over `b` alone in the same turns, timed as `b` is (each
+    /// turn to the last copy's end, the samples included): the engine's ceiling measured the
+    /// way the engine is.
+    pub copies_in_turns_speedup: f64,
     /// Each pair of turns' wall time of `b` over that of `a` (a's speed-up in that pair), in
     /// order: how much the machine moved during the runs.
     pub b_over_a: Vec<f64>,
+}
+
+/// One turn of `copies` (one-thread engines) at once, each on a new thread of its own, run as
+/// [`Tally::run`] runs a turn (its stress samples included): the wall seconds from their common
+/// start to the last one's end. A copy's failure is returned.
+fn copies_turn(copies: &mut [Simulation], steps: u64) -> Result<f64> {
+    let failure = std::sync::Mutex::new(None);
+    let seconds = seconds_at_once(copies.iter_mut().collect(), |c| c, |c| {
+        let mut tally = Tally::new(c, steps);
+        if let Err(e) = tally.run(c, steps) {
+            failure.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(e);
+        }
+    });
+    match failure.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        Some(e) => Err(e),
+        None => Ok(seconds),
+    }
 }
 
 /// Steps of each run of [`copies_speedup`]: a tenth of a turn. With both probes after each pair
@@ -207,12 +239,20 @@ const COPY_WARM_STEPS: u64 = 20;
 /// not timed (on the development machine a spawn and join cost about 0.2 ms, several percent
 /// of a probe of a few ms, which made two threads look slower than they are).
 fn seconds_on_threads<S>(threads: usize, setup: impl Fn() -> S + Sync, work: impl Fn(&mut S) + Sync) -> f64 {
-    let start = std::sync::Barrier::new(threads);
+    seconds_at_once(vec![(); threads], |()| setup(), work)
+}
+
+/// As [`seconds_on_threads`], one thread for each of `inputs`, whose state `setup` makes from
+/// its input on that thread.
+fn seconds_at_once<T: Send, S>(inputs: Vec<T>, setup: impl Fn(T) -> S + Sync, work: impl Fn(&mut S) + Sync) -> f64 {
+    let start = std::sync::Barrier::new(inputs.len());
     let ends: Vec<f64> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..threads)
-            .map(|_| {
-                s.spawn(|| {
-                    let mut state = setup();
+        let handles: Vec<_> = inputs
+            .into_iter()
+            .map(|input| {
+                let (start, setup, work) = (&start, &setup, &work);
+                s.spawn(move || {
+                    let mut state = setup(input);
                     start.wait();
                     let t = Instant::now();
                     work(&mut state);
@@ -371,7 +411,47 @@ pub fn run_lammps(scene: &Path, steps: u64, ranks: usize, skin: f64) -> Result<L
     })
 }
 
-/// The race: engine on the prepared scene, then LAMMPS on 1 and 2 ranks from the same state.
+/// A rank count's two LAMMPS runs in the race, before and after the engine's.
+#[derive(Clone, Debug)]
+struct LammpsPair {
+    ranks: usize,
+    /// The mean of the two runs' throughputs.
+    atom_steps_per_s: f64,
+    before_after: [f64; 2],
+    sigma_mean: f64,
+}
+
+impl LammpsPair {
+    fn of(before: LammpsRun, after: LammpsRun) -> Self {
+        let both = [before.atom_steps_per_s, after.atom_steps_per_s];
+        LammpsPair { ranks: before.ranks, atom_steps_per_s: 0.5 * (both[0] + both[1]), before_after: both, sigma_mean: before.sigma_mean }
+    }
+}
+
+/// The race's scene for LAMMPS, in a folder of its own that goes when this does.
+struct LammpsScene {
+    dir: PathBuf,
+    path: PathBuf,
+}
+
+impl LammpsScene {
+    fn write(sim: &Simulation, req: &BenchRequest) -> Result<Self> {
+        let dir = std::env::temp_dir().join(format!("fricjam-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let scene = LammpsScene { path: dir.join("bench_scene.json"), dir };
+        Scene::from_simulation(sim, "bench_scene", "fricjam bench: prepared sheared packing", req.steps, req.steps).save(&scene.path)?;
+        Ok(scene)
+    }
+}
+
+impl Drop for LammpsScene {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// The race: LAMMPS on 1 and 2 ranks, the engine, and LAMMPS on 2 and 1 ranks again, all from
+/// the same prepared state.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Race {
     pub n: usize,
@@ -389,6 +469,12 @@ pub struct Race {
     pub engine_state_hash: String,
     pub lammps_1rank_atom_steps_per_s: Option<f64>,
     pub lammps_2rank_atom_steps_per_s: Option<f64>,
+    /// Each rank count's throughput in its run before the engine's and in its run after; the
+    /// `_atom_steps_per_s` figures above are their means.
+    pub lammps_1rank_before_after: Option<[f64; 2]>,
+    pub lammps_2rank_before_after: Option<[f64; 2]>,
+    /// The mean shear stress of the run before the engine's (the run after repeats it: the
+    /// same input on the same ranks).
     pub lammps_1rank_sigma_mean: Option<f64>,
     pub lammps_2rank_sigma_mean: Option<f64>,
     pub ratio_vs_best_lammps: Option<f64>,
@@ -405,8 +491,13 @@ pub struct Race {
     /// `threads` threads over one meanwhile.
     pub machine_thread_speedup: Option<f64>,
     /// [`copies_speedup`] after each pair of turns, averaged: what `threads` independent
-    /// copies of this scene gave over one meanwhile (the ceiling of `thread_speedup`).
+    /// copies of this scene gave over one meanwhile, each figure the least of two short runs
+    /// each way (the ceiling of `thread_speedup` in the machine's quiet moments).
     pub copies_thread_speedup: Option<f64>,
+    /// `threads` independent one-thread copies of this scene at once, a turn of them after
+    /// each pair of turns, over the one-thread run (`Turns::copies_in_turns_speedup`): the
+    /// ceiling of `thread_speedup` timed the way it is.
+    pub copies_in_turns_thread_speedup: Option<f64>,
     /// Each thread's first particle, then N, in the threaded run's last region: the cut follows
     /// the threads' measured speeds ([`crate::team::ThreadCut`]).
     pub engine_thread_cut: Vec<usize>,
@@ -420,33 +511,36 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         sim.execution = Execution::Serial;
     }
     let prepare_s = t0.elapsed().as_secs_f64();
-    let mut lammps = Vec::new();
-    if against_lammps {
-        let dir = std::env::temp_dir().join(format!("fricjam-bench-{}", std::process::id()));
-        std::fs::create_dir_all(&dir)?;
-        let path = dir.join("bench_scene.json");
-        Scene::from_simulation(&sim, "bench_scene", "fricjam bench: prepared sheared packing", req.steps, req.steps)
-            .save(&path)?;
+    // LAMMPS runs before the engine (1 rank, then 2) and after it (2, then 1) on the prepared
+    // scene: each rank count's two runs sit symmetrically around the engine's, so a linear
+    // drift of the machine falls on both codes alike (the mean of the two is reported)
+    let scene = if against_lammps { Some(LammpsScene::write(&sim, req)?) } else { None };
+    let lammps_pass = |ranks: [usize; 2]| -> Result<Vec<LammpsRun>> {
+        let Some(scene) = &scene else { return Ok(Vec::new()) };
         // LAMMPS lists with the engine's skin: both are fastest near it (README, "Speed")
-        let runs: Result<Vec<LammpsRun>> = [1, 2].iter().map(|&r| run_lammps(&path, req.steps, r, req.skin)).collect();
-        let _ = std::fs::remove_dir_all(&dir);
-        lammps = runs?;
-    }
+        ranks.iter().map(|&r| run_lammps(&scene.path, req.steps, r, req.skin)).collect()
+    };
+    let before = lammps_pass([1, 2])?;
     let (e, single) = if threads > 1 {
         let mut one = sim.clone();
         one.execution = Execution::Serial;
         let turns = run_engines_in_turns(&mut sim, &mut one, req.steps, threads)?;
-        (turns.a, Some((turns.b, (turns.machine_speedup, turns.copies_speedup, turns.b_over_a))))
+        let probes = (turns.machine_speedup, turns.copies_speedup, turns.copies_in_turns_speedup, turns.b_over_a);
+        (turns.a, Some((turns.b, probes)))
     } else {
         (run_engine(&mut sim, req.steps)?, None)
     };
+    let after = lammps_pass([2, 1])?;
+    drop(scene);
+    let lammps: Vec<LammpsPair> = before.into_iter().filter_map(|b| after.iter().find(|a| a.ranks == b.ranks).map(|a| LammpsPair::of(b, a.clone()))).collect();
     let (single, probes) = single.unzip();
-    let (machine, copies, by_turns) = match probes {
-        Some((m, c, t)) => (Some(m), Some(c), t),
-        None => (None, None, Vec::new()),
+    let (machine, copies, copies_in_turns, by_turns) = match probes {
+        Some((m, c, ct, t)) => (Some(m), Some(c), Some(ct), t),
+        None => (None, None, None, Vec::new()),
     };
     let best = lammps.iter().map(|l| l.atom_steps_per_s).fold(f64::NAN, f64::max);
-    let get = |r: usize, f: fn(&LammpsRun) -> f64| lammps.iter().find(|l| l.ranks == r).map(f);
+    let get = |r: usize, f: fn(&LammpsPair) -> f64| lammps.iter().find(|l| l.ranks == r).map(f);
+    let get_both = |r: usize| lammps.iter().find(|l| l.ranks == r).map(|l| l.before_after);
     Ok(Race {
         n: req.n,
         steps: req.steps,
@@ -462,6 +556,8 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         engine_state_hash: e.state_hash,
         lammps_1rank_atom_steps_per_s: get(1, |l| l.atom_steps_per_s),
         lammps_2rank_atom_steps_per_s: get(2, |l| l.atom_steps_per_s),
+        lammps_1rank_before_after: get_both(1),
+        lammps_2rank_before_after: get_both(2),
         lammps_1rank_sigma_mean: get(1, |l| l.sigma_mean),
         lammps_2rank_sigma_mean: get(2, |l| l.sigma_mean),
         ratio_vs_best_lammps: if against_lammps { Some(e.atom_steps_per_s / best) } else { None },
@@ -471,6 +567,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         engine_1thread_state_hash: single.map(|s| s.state_hash),
         machine_thread_speedup: machine,
         copies_thread_speedup: copies,
+        copies_in_turns_thread_speedup: copies_in_turns,
         engine_thread_cut: sim.list.work.cut.starts().to_vec(),
         prepare_s,
     })

@@ -78,6 +78,31 @@ fn small_run_prints_the_race_keys_as_json() {
 }
 
 #[test]
+fn race_against_lammps_runs_it_before_and_after_the_engine_and_compares_with_the_means() {
+    // 256 disks, 200 steps: four LAMMPS runs of about a quarter of a second (the venv of ci/setup)
+    let out = Command::new(env!("CARGO_BIN_EXE_fricjam"))
+        .args(["bench", "--n", "256", "--steps", "200", "--threads", "1", "--against-lammps", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut means = Vec::new();
+    for ranks in [1, 2] {
+        let both: Vec<f64> = v[format!("lammps_{ranks}rank_before_after")].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        assert!(both.len() == 2 && both.iter().all(|s| s.is_finite() && *s > 0.0), "{ranks} ranks: {both:?}");
+        // the reported throughput is the mean of the two runs (round-off only)
+        let mean = v[format!("lammps_{ranks}rank_atom_steps_per_s")].as_f64().unwrap();
+        assert!((mean - 0.5 * (both[0] + both[1])).abs() <= 1e-12 * mean, "{ranks} ranks: {mean} against {both:?}");
+        assert!(v[format!("lammps_{ranks}rank_sigma_mean")].as_f64().unwrap() > 0.0);
+        means.push(mean);
+    }
+    // the ratio is against the better mean (round-off only)
+    let (engine, ratio) = (v["engine_atom_steps_per_s"].as_f64().unwrap(), v["ratio_vs_best_lammps"].as_f64().unwrap());
+    let best = means[0].max(means[1]);
+    assert!((ratio - engine / best).abs() <= 1e-12 * ratio, "{ratio} against {engine} / {best}");
+}
+
+#[test]
 fn threaded_race_also_runs_one_thread_in_turns_and_both_end_in_the_same_state() {
     // 4000 disks: two pieces of MIN_PARTICLES_PER_THREAD, so the threaded run is parallel;
     // 600 steps: a full turn and a short one
@@ -94,8 +119,10 @@ fn threaded_race_also_runs_one_thread_in_turns_and_both_end_in_the_same_state() 
     assert!(two > 0.0 && one > 0.0);
     let machine = v["machine_thread_speedup"].as_f64().unwrap();
     assert!(machine.is_finite() && machine > 0.0, "machine probe {machine}");
-    let copies = v["copies_thread_speedup"].as_f64().unwrap();
-    assert!(copies.is_finite() && copies > 0.0, "copies probe {copies}");
+    for key in ["copies_thread_speedup", "copies_in_turns_thread_speedup"] {
+        let copies = v[key].as_f64().unwrap();
+        assert!(copies.is_finite() && copies > 0.0, "{key} {copies}");
+    }
     // the printed speed-up is the ratio of the two printed speeds (round-off only)
     let speedup = v["thread_speedup"].as_f64().unwrap();
     assert!((speedup - two / one).abs() <= 1e-12 * two / one);

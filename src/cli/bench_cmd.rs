@@ -120,16 +120,19 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
         if let Some(m) = r.machine_thread_speedup {
             println!("the machine's own {} threads over 1 on independent arithmetic, probed after each pair of turns: {m:.2}", r.threads);
         }
+        if let Some(c) = r.copies_in_turns_thread_speedup {
+            println!("{} independent 1-thread copies of this scene at once, a turn of them after each pair of turns, over the 1-thread run: {c:.2} (the engine's threads reach {:.2} of it)", r.threads, x / c);
+        }
         if let Some(c) = r.copies_thread_speedup {
-            println!("{} independent 1-thread copies of this scene at once over 1 copy alone, probed after each pair of turns: {c:.2} (the engine's threads reach {:.2} of it)", r.threads, x / c);
+            println!("the same copies over 1 copy alone, the least of two {}-step runs each way after each pair of turns (the quiet moments' ceiling): {c:.2} (the engine's threads reach {:.2} of it)", bench::COPY_STEPS, x / c);
         }
     }
-    for (label, s, sig) in [
-        ("LAMMPS 1 rank", r.lammps_1rank_atom_steps_per_s, r.lammps_1rank_sigma_mean),
-        ("LAMMPS 2 rank", r.lammps_2rank_atom_steps_per_s, r.lammps_2rank_sigma_mean),
+    for (label, s, both, sig) in [
+        ("LAMMPS 1 rank", r.lammps_1rank_atom_steps_per_s, r.lammps_1rank_before_after, r.lammps_1rank_sigma_mean),
+        ("LAMMPS 2 rank", r.lammps_2rank_atom_steps_per_s, r.lammps_2rank_before_after, r.lammps_2rank_sigma_mean),
     ] {
-        if let (Some(s), Some(sig)) = (s, sig) {
-            println!("{label} {s:>10.3e} atom-steps/s  (sigma {sig:.6e}, neighbor skin {} as the engine's)", req.skin);
+        if let (Some(s), Some([before, after]), Some(sig)) = (s, both, sig) {
+            println!("{label} {s:>10.3e} atom-steps/s  (mean of {before:.3e} before the engine and {after:.3e} after; sigma {sig:.6e}, neighbor skin {} as the engine's)", req.skin);
         }
     }
     if let Some(x) = r.ratio_vs_best_lammps {
