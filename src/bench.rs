@@ -418,13 +418,21 @@ struct LammpsPair {
     /// The mean of the two runs' throughputs.
     atom_steps_per_s: f64,
     before_after: [f64; 2],
+    /// The first run's mean shear stress, and both runs' (the same input on the same ranks).
     sigma_mean: f64,
+    sigma_before_after: [f64; 2],
 }
 
 impl LammpsPair {
     fn of(before: LammpsRun, after: LammpsRun) -> Self {
         let both = [before.atom_steps_per_s, after.atom_steps_per_s];
-        LammpsPair { ranks: before.ranks, atom_steps_per_s: 0.5 * (both[0] + both[1]), before_after: both, sigma_mean: before.sigma_mean }
+        LammpsPair {
+            ranks: before.ranks,
+            atom_steps_per_s: 0.5 * (both[0] + both[1]),
+            before_after: both,
+            sigma_mean: before.sigma_mean,
+            sigma_before_after: [before.sigma_mean, after.sigma_mean],
+        }
     }
 }
 
@@ -473,10 +481,12 @@ pub struct Race {
     /// `_atom_steps_per_s` figures above are their means.
     pub lammps_1rank_before_after: Option<[f64; 2]>,
     pub lammps_2rank_before_after: Option<[f64; 2]>,
-    /// The mean shear stress of the run before the engine's (the run after repeats it: the
-    /// same input on the same ranks).
+    /// The mean shear stress of the run before the engine's, and of both runs (the same input
+    /// on the same ranks: equal where LAMMPS is deterministic, as it was in every race so far).
     pub lammps_1rank_sigma_mean: Option<f64>,
     pub lammps_2rank_sigma_mean: Option<f64>,
+    pub lammps_1rank_sigma_before_after: Option<[f64; 2]>,
+    pub lammps_2rank_sigma_before_after: Option<[f64; 2]>,
     pub ratio_vs_best_lammps: Option<f64>,
     /// With more than one thread: the same scene on one thread in the same invocation, in
     /// turns with the threaded run ([`run_engines_in_turns`]), and the threaded run's speed-up
@@ -540,7 +550,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
     };
     let best = lammps.iter().map(|l| l.atom_steps_per_s).fold(f64::NAN, f64::max);
     let get = |r: usize, f: fn(&LammpsPair) -> f64| lammps.iter().find(|l| l.ranks == r).map(f);
-    let get_both = |r: usize| lammps.iter().find(|l| l.ranks == r).map(|l| l.before_after);
+    let get_both = |r: usize, f: fn(&LammpsPair) -> [f64; 2]| lammps.iter().find(|l| l.ranks == r).map(f);
     Ok(Race {
         n: req.n,
         steps: req.steps,
@@ -556,8 +566,10 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         engine_state_hash: e.state_hash,
         lammps_1rank_atom_steps_per_s: get(1, |l| l.atom_steps_per_s),
         lammps_2rank_atom_steps_per_s: get(2, |l| l.atom_steps_per_s),
-        lammps_1rank_before_after: get_both(1),
-        lammps_2rank_before_after: get_both(2),
+        lammps_1rank_before_after: get_both(1, |l| l.before_after),
+        lammps_2rank_before_after: get_both(2, |l| l.before_after),
+        lammps_1rank_sigma_before_after: get_both(1, |l| l.sigma_before_after),
+        lammps_2rank_sigma_before_after: get_both(2, |l| l.sigma_before_after),
         lammps_1rank_sigma_mean: get(1, |l| l.sigma_mean),
         lammps_2rank_sigma_mean: get(2, |l| l.sigma_mean),
         ratio_vs_best_lammps: if against_lammps { Some(e.atom_steps_per_s / best) } else { None },

@@ -93,7 +93,10 @@ fn race_against_lammps_runs_it_before_and_after_the_engine_and_compares_with_the
         // the reported throughput is the mean of the two runs (round-off only)
         let mean = v[format!("lammps_{ranks}rank_atom_steps_per_s")].as_f64().unwrap();
         assert!((mean - 0.5 * (both[0] + both[1])).abs() <= 1e-12 * mean, "{ranks} ranks: {mean} against {both:?}");
-        assert!(v[format!("lammps_{ranks}rank_sigma_mean")].as_f64().unwrap() > 0.0);
+        // the second run repeats the first's input on the same ranks: LAMMPS is deterministic there
+        let sigmas: Vec<f64> = v[format!("lammps_{ranks}rank_sigma_before_after")].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        assert!(sigmas.len() == 2 && sigmas[0] > 0.0 && sigmas[0] == sigmas[1], "{ranks} ranks: {sigmas:?}");
+        assert_eq!(v[format!("lammps_{ranks}rank_sigma_mean")].as_f64(), Some(sigmas[0]));
         means.push(mean);
     }
     // the ratio is against the better mean (round-off only)

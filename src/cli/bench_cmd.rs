@@ -127,12 +127,13 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
             println!("the same copies over 1 copy alone, the least of two {}-step runs each way after each pair of turns (the quiet moments' ceiling): {c:.2} (the engine's threads reach {:.2} of it)", bench::COPY_STEPS, x / c);
         }
     }
-    for (label, s, both, sig) in [
-        ("LAMMPS 1 rank", r.lammps_1rank_atom_steps_per_s, r.lammps_1rank_before_after, r.lammps_1rank_sigma_mean),
-        ("LAMMPS 2 rank", r.lammps_2rank_atom_steps_per_s, r.lammps_2rank_before_after, r.lammps_2rank_sigma_mean),
+    for (label, s, both, sigmas) in [
+        ("LAMMPS 1 rank", r.lammps_1rank_atom_steps_per_s, r.lammps_1rank_before_after, r.lammps_1rank_sigma_before_after),
+        ("LAMMPS 2 rank", r.lammps_2rank_atom_steps_per_s, r.lammps_2rank_before_after, r.lammps_2rank_sigma_before_after),
     ] {
-        if let (Some(s), Some([before, after]), Some(sig)) = (s, both, sig) {
-            println!("{label} {s:>10.3e} atom-steps/s  (mean of {before:.3e} before the engine and {after:.3e} after; sigma {sig:.6e}, neighbor skin {} as the engine's)", req.skin);
+        if let (Some(s), Some([before, after]), Some([sig, sig_after])) = (s, both, sigmas) {
+            let sigma = if sig == sig_after { format!("sigma {sig:.6e} both times") } else { format!("sigma {sig:.6e} before, {sig_after:.6e} after") };
+            println!("{label} {s:>10.3e} atom-steps/s  (mean of {before:.3e} before the engine and {after:.3e} after; {sigma}, neighbor skin {} as the engine's)", req.skin);
         }
     }
     if let Some(x) = r.ratio_vs_best_lammps {
