@@ -418,19 +418,17 @@ struct LammpsPair {
     /// The mean of the two runs' throughputs.
     atom_steps_per_s: f64,
     before_after: [f64; 2],
-    /// The first run's mean shear stress, and both runs' (the same input on the same ranks).
-    sigma_mean: f64,
+    /// Both runs' mean shear stress (the same input on the same ranks).
     sigma_before_after: [f64; 2],
 }
 
 impl LammpsPair {
-    fn of(before: LammpsRun, after: LammpsRun) -> Self {
+    fn of(before: LammpsRun, after: &LammpsRun) -> Self {
         let both = [before.atom_steps_per_s, after.atom_steps_per_s];
         LammpsPair {
             ranks: before.ranks,
             atom_steps_per_s: 0.5 * (both[0] + both[1]),
             before_after: both,
-            sigma_mean: before.sigma_mean,
             sigma_before_after: [before.sigma_mean, after.sigma_mean],
         }
     }
@@ -542,7 +540,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
     };
     let after = lammps_pass([2, 1])?;
     drop(scene);
-    let lammps: Vec<LammpsPair> = before.into_iter().filter_map(|b| after.iter().find(|a| a.ranks == b.ranks).map(|a| LammpsPair::of(b, a.clone()))).collect();
+    let lammps: Vec<LammpsPair> = before.into_iter().filter_map(|b| after.iter().find(|a| a.ranks == b.ranks).map(|a| LammpsPair::of(b, a))).collect();
     let (single, probes) = single.unzip();
     let (machine, copies, copies_in_turns, by_turns) = match probes {
         Some((m, c, ct, t)) => (Some(m), Some(c), Some(ct), t),
@@ -570,8 +568,8 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         lammps_2rank_before_after: get_both(2, |l| l.before_after),
         lammps_1rank_sigma_before_after: get_both(1, |l| l.sigma_before_after),
         lammps_2rank_sigma_before_after: get_both(2, |l| l.sigma_before_after),
-        lammps_1rank_sigma_mean: get(1, |l| l.sigma_mean),
-        lammps_2rank_sigma_mean: get(2, |l| l.sigma_mean),
+        lammps_1rank_sigma_mean: get(1, |l| l.sigma_before_after[0]),
+        lammps_2rank_sigma_mean: get(2, |l| l.sigma_before_after[0]),
         ratio_vs_best_lammps: if against_lammps { Some(e.atom_steps_per_s / best) } else { None },
         engine_1thread_atom_steps_per_s: single.as_ref().map(|s| s.atom_steps_per_s),
         thread_speedup: single.as_ref().map(|s| e.atom_steps_per_s / s.atom_steps_per_s),
