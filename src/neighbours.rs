@@ -186,14 +186,7 @@ impl PairList {
 
     /// Make the per-particle incidence of `n` particles from the pair arrays.
     pub fn build_incidence(&mut self, n: usize) {
-        let mut start = vec![0u32; n + 1];
-        for k in 0..self.i.len() {
-            start[self.i[k] as usize + 1] += 1;
-            start[self.j[k] as usize + 1] += 1;
-        }
-        for k in 0..n {
-            start[k + 1] += start[k];
-        }
+        let start = bucket_starts(self.i.iter().chain(&self.j).copied(), n);
         let mut fill = start.clone();
         let mut inc = vec![0u32; 2 * self.i.len()];
         for k in 0..self.i.len() {
@@ -410,14 +403,7 @@ impl<'a> OldPairs<'a> {
     /// From the old pairs (old indices, sorted by i) and the map new index -> old index of `n` particles.
     fn new(i: &[u32], j: &'a [u32], spring: &'a [[f64; 2]], old_index: Option<&'a [usize]>, n: usize) -> Self {
         debug_assert!(i.windows(2).all(|w| w[0] <= w[1]), "a list is sorted by i");
-        let mut start = vec![0u32; n + 1];
-        for &a in i {
-            start[a as usize + 1] += 1;
-        }
-        for k in 0..n {
-            start[k + 1] += start[k];
-        }
-        OldPairs { start, j, spring, old_index }
+        OldPairs { start: bucket_starts(i.iter().copied(), n), j, spring, old_index }
     }
 
     /// The springs of the new pairs `found`, in order ([`OldPairs::spring_of`]).
@@ -484,13 +470,7 @@ fn cell_index(row: usize, column: usize, ncx: usize) -> usize {
 /// Stable counting sort of `keys` (each < `buckets`): the start of each bucket in sorted order
 /// (`buckets + 1` entries) and the items' indices in that order.
 fn counting_sort(keys: &[u32], buckets: usize) -> (Vec<u32>, Vec<u32>) {
-    let mut start = vec![0u32; buckets + 1];
-    for &c in keys {
-        start[c as usize + 1] += 1;
-    }
-    for c in 0..buckets {
-        start[c + 1] += start[c];
-    }
+    let start = bucket_starts(keys.iter().copied(), buckets);
     let mut fill = start.clone();
     let mut order = vec![0u32; keys.len()];
     for (k, &c) in keys.iter().enumerate() {
@@ -498,6 +478,19 @@ fn counting_sort(keys: &[u32], buckets: usize) -> (Vec<u32>, Vec<u32>) {
         fill[c as usize] += 1;
     }
     (start, order)
+}
+
+/// Where each of `buckets` buckets begins when `keys` (each < `buckets`) are laid out by
+/// bucket, then the total: `buckets + 1` entries.
+fn bucket_starts(keys: impl Iterator<Item = u32>, buckets: usize) -> Vec<u32> {
+    let mut start = vec![0u32; buckets + 1];
+    for c in keys {
+        start[c as usize + 1] += 1;
+    }
+    for c in 0..buckets {
+        start[c + 1] += start[c];
+    }
+    start
 }
 
 #[cfg(test)]
