@@ -677,8 +677,28 @@ pub struct ScalingRow {
 pub const SCALING_N: [usize; 5] = [2000, 8000, 32000, 128000, 512000];
 
 /// Rounds of `--scaling`: each round runs every size once, so that a drift of the machine's
-/// speed over the minutes (±15 % on the development machine) falls on all sizes alike.
-pub const SCALING_ROUNDS: usize = 3;
+/// speed over the minutes (±15 % on the development machine) falls on all sizes alike; the
+/// order alternates ([`scaling_order`]). Odd, so that the rounds' ratios have a middle one.
+pub const SCALING_ROUNDS: usize = 5;
+
+/// The order in which round `round` (from 0) runs `count` sizes: ascending in even rounds,
+/// descending in odd ones, so that a drift within a round favours the small sizes in one
+/// round and the large ones in the next.
+pub fn scaling_order(round: usize, count: usize) -> Vec<usize> {
+    if round.is_multiple_of(2) {
+        (0..count).collect()
+    } else {
+        (0..count).rev().collect()
+    }
+}
+
+/// Throughput at N = `small` over throughput at N = `large`, round by round (the two measured
+/// in the same round, seconds apart), in round order; `None` unless both sizes are in `rows`.
+pub fn ratio_by_round(rows: &[ScalingRow], small: usize, large: usize) -> Option<Vec<f64>> {
+    let rounds = |n: usize| rows.iter().find(|r| r.n == n).map(|r| &r.rounds_atom_steps_per_s);
+    let (a, b) = (rounds(small)?, rounds(large)?);
+    Some(a.iter().zip(b).map(|(x, y)| x / y).collect())
+}
 
 /// Steps of one round for size n: about 3e7 atom-steps, at least 100 steps (~ 3 s at 1e7
 /// atom-steps/s).
@@ -689,7 +709,8 @@ pub fn scaling_steps(n: usize) -> u64 {
 /// Throughput against N. N = 2000 and 8000 are prepared directly; larger N tile the relaxed
 /// periodic 8000-disk packing k x k times (still relaxed and periodic; preparing 512000 disks
 /// by steepest descent would dominate the run), then the list sort gives the same locality.
-/// All sizes are prepared first, then run in [`SCALING_ROUNDS`] rounds.
+/// All sizes are prepared first, then run in [`SCALING_ROUNDS`] rounds, in the order of
+/// [`scaling_order`]; each row keeps its rounds' throughputs in round order.
 pub fn scaling(req: &BenchRequest, sizes: &[usize], serial: bool) -> Result<Vec<ScalingRow>> {
     let mut base: Option<(Particles, LeesEdwards)> = None;
     let mut runs = Vec::new();
@@ -711,8 +732,9 @@ pub fn scaling(req: &BenchRequest, sizes: &[usize], serial: bool) -> Result<Vec<
         let builds0 = sim.list.builds;
         runs.push((sim, t0.elapsed().as_secs_f64(), builds0, Vec::new()));
     }
-    for _ in 0..SCALING_ROUNDS {
-        for (sim, _, _, rounds) in runs.iter_mut() {
+    for round in 0..SCALING_ROUNDS {
+        for k in scaling_order(round, runs.len()) {
+            let (sim, _, _, rounds) = &mut runs[k];
             let e = run_engine(sim, scaling_steps(sim.particles.len()))?;
             rounds.push(e.atom_steps_per_s);
         }
@@ -933,4 +955,31 @@ pub fn gas_energy_drift(dt: f64, seed: u64) -> Result<f64> {
         worst = worst.max((energy(&sim) - e0).abs() / e0);
     }
     Ok(worst)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(n: usize, rounds: &[f64]) -> ScalingRow {
+        ScalingRow { n, steps: 0, atom_steps_per_s: 0.0, rounds_atom_steps_per_s: rounds.to_vec(), bytes_per_particle: 0.0, list_builds: 0, pairs_per_particle: 0.0, prepare_s: 0.0 }
+    }
+
+    #[test]
+    fn scaling_rounds_alternate_their_order() {
+        assert_eq!(scaling_order(0, 3), vec![0, 1, 2]);
+        assert_eq!(scaling_order(1, 3), vec![2, 1, 0]);
+        assert_eq!(scaling_order(2, 3), vec![0, 1, 2]);
+        // over each pair of rounds every size has the same mean place in a round (the fifth
+        // round, ascending, is the odd one)
+        let mean_place = |k: usize| (0..SCALING_ROUNDS - 1).map(|r| scaling_order(r, 5).iter().position(|&x| x == k).unwrap()).sum::<usize>();
+        assert!((0..5).all(|k| mean_place(k) == mean_place(0)));
+    }
+
+    #[test]
+    fn ratio_by_round_divides_the_same_rounds() {
+        let rows = [row(8000, &[40.0, 30.0, 45.0]), row(2000, &[1.0, 1.0, 1.0]), row(512000, &[20.0, 25.0, 30.0])];
+        assert_eq!(ratio_by_round(&rows, 8000, 512000), Some(vec![2.0, 1.2, 1.5]));
+        assert_eq!(ratio_by_round(&rows, 8000, 128000), None);
+    }
 }

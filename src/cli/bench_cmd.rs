@@ -161,10 +161,15 @@ fn walls(req: &BenchRequest, sigma: f64, threads: usize, json: bool) -> crate::R
 fn scaling(req: &BenchRequest, threads: usize, json: bool) -> crate::Result<()> {
     let rows = bench::scaling(req, &bench::SCALING_N, threads == 1)?;
     let peak = bench::peak_rss_bytes();
+    let best_of = |n: usize| rows.iter().find(|r| r.n == n).map(|r| r.atom_steps_per_s);
+    let best_rounds = best_of(8000).zip(best_of(512000)).map(|(a, b)| a / b);
+    let by_round = bench::ratio_by_round(&rows, 8000, 512000);
+    let median = by_round.as_deref().and_then(spread).map(|(_, middle, _)| middle);
     if json {
-        return super::print_json(&serde_json::json!({ "threads": threads, "rows": rows, "peak_rss_bytes": peak }));
+        let ratio = serde_json::json!({ "by_round": by_round, "median_of_rounds": median, "best_rounds": best_rounds });
+        return super::print_json(&serde_json::json!({ "threads": threads, "rows": rows, "peak_rss_bytes": peak, "ratio_8000_over_512000": ratio }));
     }
-    println!("threads {threads}; phi {}, rate {}, dt {}, mu {}; {} rounds over all sizes, the best round's throughput", req.phi, req.rate, req.dt, req.mu, bench::SCALING_ROUNDS);
+    println!("threads {threads}; phi {}, rate {}, dt {}, mu {}; {} rounds over all sizes (ascending, then descending, in turns), the best round's throughput", req.phi, req.rate, req.dt, req.mu, bench::SCALING_ROUNDS);
     println!("{:>8} {:>7} {:>14} {:>10} {:>9} {:>7} {:>9}  rounds (M atom-steps/s)", "N", "steps", "atom-steps/s", "B/particle", "pairs/N", "builds", "prep s");
     for r in &rows {
         let rounds: Vec<String> = r.rounds_atom_steps_per_s.iter().map(|x| format!("{:.1}", x / 1e6)).collect();
@@ -173,9 +178,10 @@ fn scaling(req: &BenchRequest, threads: usize, json: bool) -> crate::Result<()> 
             r.n, r.steps, r.atom_steps_per_s, r.bytes_per_particle, r.pairs_per_particle, r.list_builds, r.prepare_s, rounds.join(" ")
         );
     }
-    let rate_of = |n: usize| rows.iter().find(|r| r.n == n).map(|r| r.atom_steps_per_s);
-    if let (Some(a), Some(b)) = (rate_of(8000), rate_of(512000)) {
-        println!("N = 8000 over N = 512000: {:.2} (the goal: at most 1.5)", a / b);
+    if let (Some(by_round), Some(median), Some(best)) = (&by_round, median, best_rounds) {
+        let each: Vec<String> = by_round.iter().map(|x| format!("{x:.2}")).collect();
+        println!("N = 8000 over N = 512000, round by round (the two seconds apart): {}; median {median:.2} (the goal: at most 1.5)", each.join(" "));
+        println!("N = 8000 over N = 512000 from each size's best round: {best:.2}");
     }
     if let Some(p) = peak {
         println!("peak RSS of the process (VmHWM): {:.1} MiB", p as f64 / (1 << 20) as f64);
