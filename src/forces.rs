@@ -24,8 +24,10 @@
 //! directly (a 4 x 4 transpose instead of the block's input arrays), and the exact pass four
 //! flagged pairs at a time; it performs the same IEEE operations in the same order, so its bits
 //! are those of the generic kernels. (An AVX-512 form of the kernel, eight pairs a register,
-//! gave the same bits but a 9 % slower pass on the development machine: the square roots and
-//! divisions, which take the same time per lane at either width, bound it.)
+//! gave the same bits but a 9 % slower pass on the development machine. The divider is not
+//! what bounds the pass: a 1/r from a single-precision seed and two Newton steps in place of
+//! the square root and the two divisions made it about 12 % slower too (README, eighteenth
+//! session); the chain of dependent operations per pair counts more.)
 //! Per-pair results ([`PairOutput`]) are recorded only when asked (the last step of a run,
 //! before measurements).
 
