@@ -692,12 +692,31 @@ pub fn scaling_order(round: usize, count: usize) -> Vec<usize> {
     }
 }
 
-/// Throughput at N = `small` over throughput at N = `large`, round by round (the two measured
-/// in the same round, seconds apart), in round order; `None` unless both sizes are in `rows`.
-pub fn ratio_by_round(rows: &[ScalingRow], small: usize, large: usize) -> Option<Vec<f64>> {
-    let rounds = |n: usize| rows.iter().find(|r| r.n == n).map(|r| &r.rounds_atom_steps_per_s);
-    let (a, b) = (rounds(small)?, rounds(large)?);
-    Some(a.iter().zip(b).map(|(x, y)| x / y).collect())
+/// Throughput at N = `small` over throughput at N = `large` in a `--scaling` run.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ScalingRatio {
+    /// Round by round (the two measured in the same round, seconds apart), in round order.
+    pub by_round: Vec<f64>,
+    /// The middle one of `by_round`.
+    pub median_of_rounds: f64,
+    /// From each size's best round.
+    pub best_rounds: f64,
+}
+
+/// The [`ScalingRatio`] of sizes `small` and `large`; `None` unless both are in `rows`.
+pub fn scaling_ratio(rows: &[ScalingRow], small: usize, large: usize) -> Option<ScalingRatio> {
+    let row = |n: usize| rows.iter().find(|r| r.n == n);
+    let (a, b) = (row(small)?, row(large)?);
+    let by_round: Vec<f64> = a.rounds_atom_steps_per_s.iter().zip(&b.rounds_atom_steps_per_s).map(|(x, y)| x / y).collect();
+    let (_, median_of_rounds, _) = spread(&by_round)?;
+    Some(ScalingRatio { by_round, median_of_rounds, best_rounds: a.atom_steps_per_s / b.atom_steps_per_s })
+}
+
+/// Least, median (the upper one of an even count) and most of `v`, if any.
+pub fn spread(v: &[f64]) -> Option<(f64, f64, f64)> {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    Some((*s.first()?, s[s.len() / 2], *s.last()?))
 }
 
 /// Steps of one round for size n: about 3e7 atom-steps, at least 100 steps (~ 3 s at 1e7
@@ -977,9 +996,11 @@ mod tests {
     }
 
     #[test]
-    fn ratio_by_round_divides_the_same_rounds() {
-        let rows = [row(8000, &[40.0, 30.0, 45.0]), row(2000, &[1.0, 1.0, 1.0]), row(512000, &[20.0, 25.0, 30.0])];
-        assert_eq!(ratio_by_round(&rows, 8000, 512000), Some(vec![2.0, 1.2, 1.5]));
-        assert_eq!(ratio_by_round(&rows, 8000, 128000), None);
+    fn scaling_ratio_divides_the_same_rounds() {
+        let mut rows = [row(8000, &[40.0, 30.0, 45.0]), row(2000, &[1.0, 1.0, 1.0]), row(512000, &[20.0, 25.0, 30.0])];
+        (rows[0].atom_steps_per_s, rows[2].atom_steps_per_s) = (45.0, 30.0);
+        let r = scaling_ratio(&rows, 8000, 512000).unwrap();
+        assert_eq!(r, ScalingRatio { by_round: vec![2.0, 1.2, 1.5], median_of_rounds: 1.5, best_rounds: 1.5 });
+        assert_eq!(scaling_ratio(&rows, 8000, 128000), None);
     }
 }

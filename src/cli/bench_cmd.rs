@@ -85,13 +85,6 @@ pub fn run(a: BenchArgs) -> crate::Result<()> {
     })
 }
 
-/// Least, median (the upper one of an even count) and most of `v`, if any.
-fn spread(v: &[f64]) -> Option<(f64, f64, f64)> {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    Some((*s.first()?, s[s.len() / 2], *s.last()?))
-}
-
 fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate::Result<()> {
     let r = bench::race(req, against, threads)?;
     if json {
@@ -113,7 +106,7 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
             bench::TURN_STEPS
         );
         println!("{} threads over 1 thread: {x:.2}", r.threads);
-        if let Some((lo, mid, hi)) = spread(&r.thread_speedup_by_turns) {
+        if let Some((lo, mid, hi)) = bench::spread(&r.thread_speedup_by_turns) {
             println!("  in each pair of turns ({} pairs): least {lo:.2}, median {mid:.2}, most {hi:.2}", r.thread_speedup_by_turns.len());
         }
         println!("the threads' first particles at the end (the cut follows their measured speeds): {:?}", r.engine_thread_cut);
@@ -161,12 +154,8 @@ fn walls(req: &BenchRequest, sigma: f64, threads: usize, json: bool) -> crate::R
 fn scaling(req: &BenchRequest, threads: usize, json: bool) -> crate::Result<()> {
     let rows = bench::scaling(req, &bench::SCALING_N, threads == 1)?;
     let peak = bench::peak_rss_bytes();
-    let best_of = |n: usize| rows.iter().find(|r| r.n == n).map(|r| r.atom_steps_per_s);
-    let best_rounds = best_of(8000).zip(best_of(512000)).map(|(a, b)| a / b);
-    let by_round = bench::ratio_by_round(&rows, 8000, 512000);
-    let median = by_round.as_deref().and_then(spread).map(|(_, middle, _)| middle);
+    let ratio = bench::scaling_ratio(&rows, 8000, 512000);
     if json {
-        let ratio = serde_json::json!({ "by_round": by_round, "median_of_rounds": median, "best_rounds": best_rounds });
         return super::print_json(&serde_json::json!({ "threads": threads, "rows": rows, "peak_rss_bytes": peak, "ratio_8000_over_512000": ratio }));
     }
     println!("threads {threads}; phi {}, rate {}, dt {}, mu {}; {} rounds over all sizes (ascending, then descending, in turns), the best round's throughput", req.phi, req.rate, req.dt, req.mu, bench::SCALING_ROUNDS);
@@ -178,10 +167,10 @@ fn scaling(req: &BenchRequest, threads: usize, json: bool) -> crate::Result<()> 
             r.n, r.steps, r.atom_steps_per_s, r.bytes_per_particle, r.pairs_per_particle, r.list_builds, r.prepare_s, rounds.join(" ")
         );
     }
-    if let (Some(by_round), Some(median), Some(best)) = (&by_round, median, best_rounds) {
-        let each: Vec<String> = by_round.iter().map(|x| format!("{x:.2}")).collect();
-        println!("N = 8000 over N = 512000, round by round (the two seconds apart): {}; median {median:.2} (the goal: at most 1.5)", each.join(" "));
-        println!("N = 8000 over N = 512000 from each size's best round: {best:.2}");
+    if let Some(r) = ratio {
+        let each: Vec<String> = r.by_round.iter().map(|x| format!("{x:.2}")).collect();
+        println!("N = 8000 over N = 512000, round by round (the two seconds apart): {}; median {:.2} (the goal: at most 1.5)", each.join(" "), r.median_of_rounds);
+        println!("N = 8000 over N = 512000 from each size's best round: {:.2}", r.best_rounds);
     }
     if let Some(p) = peak {
         println!("peak RSS of the process (VmHWM): {:.1} MiB", p as f64 / (1 << 20) as f64);
