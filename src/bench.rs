@@ -525,7 +525,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
     let scene = if against_lammps { Some(LammpsScene::write(&sim, req)?) } else { None };
     let lammps_pass = |ranks: [usize; 2]| -> Result<Vec<LammpsRun>> {
         let Some(scene) = &scene else { return Ok(Vec::new()) };
-        // LAMMPS lists with the engine's skin: both are fastest near it (README, "Speed")
+        // LAMMPS lists with the engine's skin: both are fastest near it (README, "Time step and skin")
         ranks.iter().map(|&r| run_lammps(&scene.path, req.steps, r, req.skin)).collect()
     };
     let before = lammps_pass([1, 2])?;
@@ -661,17 +661,24 @@ pub fn walls(req: &BenchRequest, sigma: f64, threads: usize) -> Result<WallsBenc
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ScalingRow {
     pub n: usize,
-    /// Steps of all rounds together.
+    /// Steps timed in all rounds together (rounds x repeats x window).
     pub steps: u64,
+    /// How many times a round runs the window (from the warmed state each time), so that a
+    /// round times about as many atom-steps at every size ([`ScalingPlan::window_repeats`]).
+    pub window_repeats: u64,
     /// The best round's throughput (the least disturbed by the machine's drift).
     pub atom_steps_per_s: f64,
     /// Each round's throughput, in order.
     pub rounds_atom_steps_per_s: Vec<f64>,
     /// Heap bytes of the simulation state (Vec capacities) per particle.
     pub bytes_per_particle: f64,
+    /// List builds in one run of the window (the same in every repeat).
     pub list_builds: u64,
     pub pairs_per_particle: f64,
+    /// Seconds to prepare the size and run its warm-up.
     pub prepare_s: f64,
+    /// State hash at the window's end: the same for every repeat of every round.
+    pub window_state_hash: String,
 }
 
 pub const SCALING_N: [usize; 5] = [2000, 8000, 32000, 128000, 512000];
@@ -719,18 +726,54 @@ pub fn spread(v: &[f64]) -> Option<(f64, f64, f64)> {
     Some((*s.first()?, s[s.len() / 2], *s.last()?))
 }
 
-/// Steps of one round for size n: about 3e7 atom-steps, at least 100 steps (~ 3 s at 1e7
-/// atom-steps/s).
-pub fn scaling_steps(n: usize) -> u64 {
-    (3e7 / n as f64).round().clamp(100.0, 20000.0) as u64
+/// Steps every size runs, untimed, before its window. From the relaxed start the first list
+/// build comes at about 900 steps and the contact number rises from 2.2 to 2.7 by 1000 (the
+/// race's scene, and its tiles, which follow the same trajectory); timed from the start, the
+/// largest sizes ran only that transient, without a build, while 8000 disks ran 18750 steps
+/// with 96 (before the nineteenth session).
+pub const SCALING_WARMUP_STEPS: u64 = 1000;
+
+/// Steps of the timed window after the warm-up: every round runs every size over this same
+/// stretch of its trajectory, from a copy of the warmed state, so all sizes are timed on the
+/// same physics (two list builds of the race scene's trajectory fall in it).
+pub const SCALING_WINDOW_STEPS: u64 = 500;
+
+/// How [`scaling_with`] measures: warm-up and window steps, rounds, and the atom-steps a
+/// round times at each size (at least).
+#[derive(Clone, Copy, Debug)]
+pub struct ScalingPlan {
+    pub warmup_steps: u64,
+    pub window_steps: u64,
+    pub rounds: usize,
+    pub atom_steps_per_round: f64,
+}
+
+/// The plan of `fricjam bench --scaling`: about 3e7 atom-steps a round and size (about a
+/// second), so a round's time is well above the machine's millisecond jitter.
+pub const SCALING_PLAN: ScalingPlan = ScalingPlan { warmup_steps: SCALING_WARMUP_STEPS, window_steps: SCALING_WINDOW_STEPS, rounds: SCALING_ROUNDS, atom_steps_per_round: 3e7 };
+
+impl ScalingPlan {
+    /// Runs of the window a round times for n particles: enough for
+    /// [`ScalingPlan::atom_steps_per_round`], at least one (512000 disks: one window of 2.6e8).
+    pub fn window_repeats(&self, n: usize) -> u64 {
+        (self.atom_steps_per_round / (n as f64 * self.window_steps as f64)).ceil().max(1.0) as u64
+    }
+}
+
+/// Throughput against N ([`scaling_with`] and [`SCALING_PLAN`]).
+pub fn scaling(req: &BenchRequest, sizes: &[usize], serial: bool) -> Result<Vec<ScalingRow>> {
+    scaling_with(req, sizes, serial, SCALING_PLAN)
 }
 
 /// Throughput against N. N = 2000 and 8000 are prepared directly; larger N tile the relaxed
 /// periodic 8000-disk packing k x k times (still relaxed and periodic; preparing 512000 disks
 /// by steepest descent would dominate the run), then the list sort gives the same locality.
-/// All sizes are prepared first, then run in [`SCALING_ROUNDS`] rounds, in the order of
-/// [`scaling_order`]; each row keeps its rounds' throughputs in round order.
-pub fn scaling(req: &BenchRequest, sizes: &[usize], serial: bool) -> Result<Vec<ScalingRow>> {
+/// Every size is prepared and sheared for the plan's warm-up first; then the plan's rounds, in
+/// the order of [`scaling_order`], each time every size over the same window of steps from a
+/// copy of its warmed state ([`ScalingPlan::window_repeats`] times); each row keeps its
+/// rounds' throughputs in round order. A repeat that ends in another state than the first is
+/// an error (the engine is deterministic).
+pub fn scaling_with(req: &BenchRequest, sizes: &[usize], serial: bool, plan: ScalingPlan) -> Result<Vec<ScalingRow>> {
     let mut base: Option<(Particles, LeesEdwards)> = None;
     let mut runs = Vec::new();
     for &n in sizes {
@@ -748,32 +791,59 @@ pub fn scaling(req: &BenchRequest, sizes: &[usize], serial: bool) -> Result<Vec<
         if serial {
             sim.execution = Execution::Serial;
         }
-        let builds0 = sim.list.builds;
-        runs.push((sim, t0.elapsed().as_secs_f64(), builds0, Vec::new()));
+        sim.run(plan.warmup_steps)?;
+        runs.push(WarmedSize { sim, prepare_s: t0.elapsed().as_secs_f64(), rounds: Vec::new(), window: None });
     }
-    for round in 0..SCALING_ROUNDS {
+    for round in 0..plan.rounds {
         for k in scaling_order(round, runs.len()) {
-            let (sim, _, _, rounds) = &mut runs[k];
-            let e = run_engine(sim, scaling_steps(sim.particles.len()))?;
-            rounds.push(e.atom_steps_per_s);
+            let size = &mut runs[k];
+            let repeats = plan.window_repeats(size.sim.particles.len());
+            let (mut atom_steps, mut wall_s) = (0.0, 0.0);
+            for _ in 0..repeats {
+                let mut copy = size.sim.clone();
+                let e = run_engine(&mut copy, plan.window_steps)?;
+                match &size.window {
+                    Some((hash, _)) if *hash != e.state_hash => {
+                        return Err(Error::Other(format!("bench --scaling: N = {} ended its window in state {} after {hash} before: the engine is not deterministic", copy.particles.len(), e.state_hash)));
+                    }
+                    Some(_) => {}
+                    None => size.window = Some((e.state_hash.clone(), e.list_builds)),
+                }
+                atom_steps += (e.steps * copy.particles.len() as u64) as f64;
+                wall_s += e.wall_s;
+            }
+            size.rounds.push(atom_steps / wall_s);
         }
     }
     Ok(runs
         .into_iter()
-        .map(|(sim, prepare_s, builds0, rounds)| {
+        .map(|WarmedSize { sim, prepare_s, rounds, window }| {
             let n = sim.particles.len();
+            let repeats = plan.window_repeats(n);
+            let (window_state_hash, list_builds) = window.unwrap_or_default();
             ScalingRow {
                 n,
-                steps: scaling_steps(n) * SCALING_ROUNDS as u64,
+                steps: plan.window_steps * repeats * plan.rounds as u64,
+                window_repeats: repeats,
                 atom_steps_per_s: rounds.iter().copied().fold(0.0, f64::max),
                 rounds_atom_steps_per_s: rounds,
                 bytes_per_particle: sim.heap_bytes() as f64 / n as f64,
-                list_builds: sim.list.builds - builds0,
+                list_builds,
                 pairs_per_particle: sim.list.len() as f64 / n as f64,
                 prepare_s,
+                window_state_hash,
             }
         })
         .collect())
+}
+
+/// One size of [`scaling_with`]: its warmed state, its rounds' throughputs and, once run, the
+/// state hash and list builds of its window.
+struct WarmedSize {
+    sim: Simulation,
+    prepare_s: f64,
+    rounds: Vec<f64>,
+    window: Option<(String, u64)>,
 }
 
 fn is_square(k: usize) -> bool {
@@ -981,7 +1051,7 @@ mod tests {
     use super::*;
 
     fn row(n: usize, rounds: &[f64]) -> ScalingRow {
-        ScalingRow { n, steps: 0, atom_steps_per_s: 0.0, rounds_atom_steps_per_s: rounds.to_vec(), bytes_per_particle: 0.0, list_builds: 0, pairs_per_particle: 0.0, prepare_s: 0.0 }
+        ScalingRow { n, steps: 0, window_repeats: 1, atom_steps_per_s: 0.0, rounds_atom_steps_per_s: rounds.to_vec(), bytes_per_particle: 0.0, list_builds: 0, pairs_per_particle: 0.0, prepare_s: 0.0, window_state_hash: String::new() }
     }
 
     #[test]
@@ -1002,5 +1072,24 @@ mod tests {
         let r = scaling_ratio(&rows, 8000, 512000).unwrap();
         assert_eq!(r, ScalingRatio { by_round: vec![2.0, 1.2, 1.5], median_of_rounds: 1.5, best_rounds: 1.5 });
         assert_eq!(scaling_ratio(&rows, 8000, 128000), None);
+    }
+
+    #[test]
+    fn every_round_times_the_same_window_after_the_warm_up() {
+        let req = BenchRequest { n: 2000, phi: 0.8, rate: 1e-3, dt: 0.05, steps: 0, seed: 1, mu: 2.0, skin: DEFAULT_SKIN };
+        // two repeats of a 40-step window a round
+        let plan = ScalingPlan { warmup_steps: 50, window_steps: 40, rounds: 3, atom_steps_per_round: 2.0 * 2000.0 * 40.0 };
+        let rows = scaling_with(&req, &[2000], true, plan).unwrap();
+        let r = &rows[0];
+        assert_eq!((r.n, r.window_repeats, r.steps, r.rounds_atom_steps_per_s.len()), (2000, 2, 3 * 2 * 40, 3));
+        // the window is steps 50..90 of the prepared scene, as one run from the start gives them
+        let (p, b) = prepare::random_packing(2000, req.phi, req.seed).unwrap();
+        let mut sim = start(p, b, &req).unwrap().with_execution(Execution::Serial);
+        sim.run(plan.warmup_steps).unwrap();
+        let builds0 = sim.list.builds;
+        let e = run_engine(&mut sim, plan.window_steps).unwrap();
+        assert_eq!((r.window_state_hash.as_str(), r.list_builds), (e.state_hash.as_str(), sim.list.builds - builds0));
+        assert_eq!(SCALING_PLAN.window_repeats(512000), 1);
+        assert_eq!(SCALING_PLAN.window_repeats(8000), 8);
     }
 }

@@ -158,15 +158,20 @@ fn scaling(req: &BenchRequest, threads: usize, json: bool) -> crate::Result<()> 
     if json {
         return super::print_json(&serde_json::json!({ "threads": threads, "rows": rows, "peak_rss_bytes": peak, "ratio_8000_over_512000": ratio }));
     }
-    println!("threads {threads}; phi {}, rate {}, dt {}, mu {}; {} rounds over all sizes (ascending, then descending, in turns), the best round's throughput", req.phi, req.rate, req.dt, req.mu, bench::SCALING_ROUNDS);
-    println!("{:>8} {:>7} {:>14} {:>10} {:>9} {:>7} {:>9}  rounds (M atom-steps/s)", "N", "steps", "atom-steps/s", "B/particle", "pairs/N", "builds", "prep s");
+    let plan = bench::SCALING_PLAN;
+    println!(
+        "threads {threads}; phi {}, rate {}, dt {}, mu {}; every size sheared {} steps untimed, then timed over the next {} steps (from a copy of that state, repeated to about {:.0e} atom-steps) in {} rounds over all sizes (ascending, then descending, in turns); the best round's throughput",
+        req.phi, req.rate, req.dt, req.mu, plan.warmup_steps, plan.window_steps, plan.atom_steps_per_round, plan.rounds
+    );
+    println!("{:>8} {:>7} {:>7} {:>14} {:>10} {:>9} {:>7} {:>9}  rounds (M atom-steps/s)", "N", "repeats", "steps", "atom-steps/s", "B/particle", "pairs/N", "builds", "prep s");
     for r in &rows {
         let rounds: Vec<String> = r.rounds_atom_steps_per_s.iter().map(|x| format!("{:.1}", x / 1e6)).collect();
         println!(
-            "{:>8} {:>7} {:>14.4e} {:>10.0} {:>9.3} {:>7} {:>9.1}  {}",
-            r.n, r.steps, r.atom_steps_per_s, r.bytes_per_particle, r.pairs_per_particle, r.list_builds, r.prepare_s, rounds.join(" ")
+            "{:>8} {:>7} {:>7} {:>14.4e} {:>10.0} {:>9.3} {:>7} {:>9.1}  {}",
+            r.n, r.window_repeats, r.steps, r.atom_steps_per_s, r.bytes_per_particle, r.pairs_per_particle, r.list_builds, r.prepare_s, rounds.join(" ")
         );
     }
+    println!("(builds: list builds in one run of the window; prep s: preparation and warm-up)");
     if let Some(r) = ratio {
         let each: Vec<String> = r.by_round.iter().map(|x| format!("{x:.2}")).collect();
         println!("N = 8000 over N = 512000, round by round (the two seconds apart): {}; median {:.2} (the goal: at most 1.5)", each.join(" "), r.median_of_rounds);
