@@ -26,8 +26,8 @@
 //! are those of the generic kernels. (An AVX-512 form of the kernel, eight pairs a register,
 //! gave the same bits but a 9 % slower pass on the development machine. The divider is not
 //! what bounds the pass: a 1/r from a single-precision seed and two Newton steps in place of
-//! the square root and the two divisions made it about 12 % slower too (README, eighteenth
-//! session); the chain of dependent operations per pair counts more.)
+//! the square root and the two divisions made it about 12 % slower too (docs/speed-log.md,
+//! eighteenth session); the chain of dependent operations per pair counts more.)
 //! Per-pair results ([`PairOutput`]) are recorded only when asked (the last step of a run,
 //! before measurements).
 
@@ -76,7 +76,7 @@ impl Execution {
 }
 
 /// See [`Execution::threads_for`]: with N = 2000 two threads ran at 21-27 M atom-steps/s and
-/// one at 28-30 M (README, `fricjam bench --scaling`).
+/// one at 28-30 M (`fricjam bench --scaling` when the bound was set).
 pub const MIN_PARTICLES_PER_THREAD: usize = 2000;
 
 /// See [`Execution::threads_for`]: about 4 ms of work, forty times the start of a thread.

@@ -86,7 +86,7 @@ pub struct Region {
 /// targets are made anew anyway, each thread's share moves halfway towards the one that would
 /// have given every thread the same busy time since the last cut ([`rebalanced`]). On the
 /// development machine the kept helper thread ran its pairs 4-25 % slower than the calling
-/// thread, by an amount that drifts (README, "Speed").
+/// thread, by an amount that drifts (docs/speed-log.md, fifteenth session).
 #[derive(Clone, Debug, Default)]
 pub struct ThreadCut {
     /// Each thread's first particle, then the particle count (threads + 1 entries).
