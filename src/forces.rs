@@ -921,6 +921,8 @@ fn frictional_block<T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut B
     } else {
         sticking_kernel::<false>(&c.law, c.dt, b, from, k);
     }
+    // u indexes five arrays of the block alike
+    #[allow(clippy::needless_range_loop)]
     for u in from..k {
         if !b.check[u] {
             springs[u] = [b.n0[u], b.n1[u]];
@@ -1465,6 +1467,8 @@ pub fn compute_reference(
 ) {
     out.resize(list.len(), PairOutput::default());
     list.ensure_incidence(p.len());
+    // q indexes the list's arrays and the output alike
+    #[allow(clippy::needless_range_loop)]
     for q in 0..list.len() {
         let (a, c) = (list.i[q] as usize, list.j[q] as usize);
         let input = PairInput {
@@ -1684,7 +1688,7 @@ mod tests {
             };
             let touching: Vec<usize> = (0..BLOCK).filter(|&u| touches(u)).collect();
             let (mut block, mut lanes_springs) = (Block::new(), springs.clone());
-            let mut sliding = vec![false; BLOCK];
+            let mut sliding = [false; BLOCK];
             for group in touching.chunks(lanes::WIDTH) {
                 let us: [usize; lanes::WIDTH] = std::array::from_fn(|l| group[l.min(group.len() - 1)]);
                 // SAFETY: AVX2 is enabled (cfg); no other thread touches the records; the sample's 40

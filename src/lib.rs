@@ -3,6 +3,10 @@
 //!
 //! See ARCHITECTURE.md for where each physical concern lives.
 
+// `!(x > 0.0)` is how inputs and the kernel reject NaN on purpose (it is true for NaN, where
+// `x <= 0.0` is false), so clippy's advice to rewrite it would let NaN through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod analysis;
 pub mod bench;
 pub mod boundary;

@@ -231,6 +231,8 @@ impl Found {
     /// List the pair (a, c) with displacement (dx, dy) to c's image `im` if it is within the
     /// list cutoff (only one image can be: each periodic side exceeds twice the cutoff).
     #[inline]
+    // the search's loop variables passed as they are, in its hot loop
+    #[allow(clippy::too_many_arguments)]
     fn push_if_within(&mut self, p: &Particles, skin: f64, a: usize, c: usize, dx: f64, dy: f64, im: Image) {
         let cut = p.radius[a] + p.radius[c] + skin;
         if dx * dx + dy * dy < cut * cut {

@@ -22,7 +22,7 @@ pub const MAX_PACKING_FRACTION: f64 = 0.906_899_682_117_108_9;
 pub const RELAX_OVERLAP_TOLERANCE: f64 = 1e-3;
 
 pub fn paper_diameters(n: usize) -> Result<Vec<f64>> {
-    if n == 0 || n % 4 != 0 {
+    if n == 0 || !n.is_multiple_of(4) {
         return Err(Error::invalid(
             "n",
             n,

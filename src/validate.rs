@@ -104,6 +104,8 @@ impl Check {
             pass: difference.abs() <= tolerance,
         }
     }
+    // one argument per field of the check it builds
+    #[allow(clippy::too_many_arguments)]
     fn deviation(scene: &str, observable: &str, engine: f64, lammps: f64, difference: f64, present_above: f64, bound: f64, reason: &str) -> Check {
         Check {
             scene: scene.to_string(),

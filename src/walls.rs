@@ -153,6 +153,8 @@ impl WallSystem {
     /// Walls from particles whose roles are set, in a box [0, lx) x [0, ly) periodic in x only.
     /// The top wall starts with velocity `top_velocity`, the bottom wall at rest; bulk
     /// velocities are taken as given.
+    // the geometry of the walls and the law, each a plain number
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         mut particles: Particles,
         lx: f64,
@@ -552,6 +554,8 @@ pub fn bulk_sample(ws: &WallSystem, bins: usize) -> BulkSample {
         if last < 0.0 {
             return;
         }
+        // b is the bin's number in its edges as much as an index
+        #[allow(clippy::needless_range_loop)]
         for b in first..=(last as usize) {
             let (s0, s1) = (y0 + b as f64 * h, y0 + (b + 1) as f64 * h);
             let len = hi.min(s1) - lo.max(s0);

@@ -8,6 +8,8 @@ use fricjam::collide::{collide, CollisionSetup};
 use fricjam::contact::ContactLaw;
 use std::f64::consts::PI;
 
+// the collision's eight numbers, in the order the tests state them
+#[allow(clippy::too_many_arguments)]
 fn setup(d1: f64, d2: f64, vn: f64, vt: f64, w1: f64, w2: f64, mu: f64, dt: f64) -> CollisionSetup {
     CollisionSetup {
         d1,

@@ -145,6 +145,24 @@ fn result_bits(path: &Path) -> Vec<(String, Vec<u64>)> {
 }
 
 #[test]
+fn a_damaged_checkpoint_is_an_error_that_names_it() {
+    let cfg = tiny_config("[output]\nsnapshots = true\n");
+    let dir = tempdir();
+    strain::run_all(&cfg, dir.path(), false, &Quiet).unwrap();
+    let ckpt = strain::checkpoint_path(dir.path(), 0.8);
+    assert!(strain::read_checkpoint(&ckpt).is_ok());
+    // a snapshot count that does not divide the stored values (once it made chunks(0) panic)
+    {
+        let f = hdf5::File::open_rw(&ckpt).unwrap();
+        let count = f.attr("snapshot_count").unwrap().read_scalar::<u64>().unwrap();
+        f.delete_attr("snapshot_count").unwrap();
+        f.new_attr::<u64>().create("snapshot_count").unwrap().write_scalar(&(1_000_000 + count)).unwrap();
+    }
+    let err = strain::read_checkpoint(&ckpt).err().expect("a damaged checkpoint must not load").to_string();
+    assert!(err.contains("snapshot_count") && err.contains(&ckpt.display().to_string()), "{err}");
+}
+
+#[test]
 fn killed_run_resumes_bit_for_bit() {
     let text = "version = 1\nkind = \"strain\"\nseed = 5\n[system]\nn = 256\nphi = [0.80]\n[strain]\nrate_max = 1e-1\nrate_min = 1e-2\nrates_per_decade = 2\nsweep = \"down-up\"\nwait_strain = 0.3\nmeasure_strain = 1.0\nsamples_per_rate = 200\ncheckpoint_every_steps = 97\n";
     let work = tempdir();

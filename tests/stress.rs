@@ -57,8 +57,9 @@ fn steady_flow_bulk_stress_profile_equals_imposed_sigma() {
         let b = walls::bulk_sample(&ws, bins);
         gap_sigma.push(b.sigma);
         wall_sigma.push(-ws.wall_force / ws.geometry.lx);
-        for k in 0..bins {
-            per_bin[k].push(b.sigma_profile[k]);
+        assert_eq!(b.sigma_profile.len(), bins);
+        for (bin, s) in per_bin.iter_mut().zip(&b.sigma_profile) {
+            bin.push(*s);
         }
     }
     ws.check_contained().unwrap();
@@ -340,9 +341,9 @@ fn shards_partition_the_points() {
     let total = 17;
     let mut seen = vec![0; total];
     for k in 0..5 {
-        for i in 0..total {
+        for (i, count) in seen.iter_mut().enumerate() {
             if (PointSelection::Shard { k, m: 5 }).contains(i, total) {
-                seen[i] += 1;
+                *count += 1;
             }
         }
     }

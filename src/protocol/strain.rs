@@ -216,13 +216,13 @@ pub fn run_sweep(cfg: &RunConfig, mut st: SweepState, dir: &Path, progress: &dyn
             }
             st.sim.run(chunk)?;
             st.cursor.steps_done += chunk;
-            if st.cursor.measuring && st.cursor.steps_done % every == 0 {
+            if st.cursor.measuring && st.cursor.steps_done.is_multiple_of(every) {
                 st.partial.sample(&st.sim, s.profile_bins);
             }
-            if st.cursor.steps_done % 256 == 0 {
+            if st.cursor.steps_done.is_multiple_of(256) {
                 progress.advance(256);
             }
-            if st.cursor.steps_done % s.checkpoint_every_steps == 0 {
+            if st.cursor.steps_done.is_multiple_of(s.checkpoint_every_steps) {
                 write_checkpoint(cfg, &st, dir)?;
             }
         }
@@ -532,7 +532,12 @@ pub fn read_checkpoint(path: &Path) -> Result<SweepState> {
     }
     let snaps = io::read_f64(root, "snapshots", path)?;
     let count = u("snapshot_count")? as usize;
-    let snapshots = if count > 0 { snaps.chunks(snaps.len() / count).map(|c| c.to_vec()).collect() } else { Vec::new() };
+    // `count` snapshots of equal length: a file whose dataset does not split so is damaged
+    let snapshots = match snaps.len().checked_div(count) {
+        None => Vec::new(),
+        Some(len) if len > 0 && len * count == snaps.len() => snaps.chunks(len).map(|c| c.to_vec()).collect(),
+        Some(_) => return Err(Error::data(path.display(), format!("checkpoint attribute snapshot_count = {count} does not divide the {} values of dataset snapshots; the checkpoint is damaged: delete it to run this packing fraction again from its start", snaps.len()))),
+    };
     Ok(SweepState {
         phi: io::read_attr_f64(root, "phi", path)?,
         seed: u("preparation_seed")?,
