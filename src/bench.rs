@@ -27,7 +27,7 @@ use std::time::Instant;
 /// Stress samples every this many steps (as reference/bench.py's default).
 pub const SAMPLE_EVERY: u64 = 100;
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct BenchRequest {
     pub n: usize,
     pub phi: f64,
@@ -740,7 +740,7 @@ pub const SCALING_WINDOW_STEPS: u64 = 500;
 
 /// How [`scaling_with`] measures: warm-up and window steps, rounds, and the atom-steps a
 /// round times at each size (at least).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct ScalingPlan {
     pub warmup_steps: u64,
     pub window_steps: u64,

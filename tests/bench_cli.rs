@@ -75,6 +75,9 @@ fn small_run_prints_the_race_keys_as_json() {
     }
     assert_eq!(v["threads"], 1);
     assert!(v["engine_atom_steps_per_s"].as_f64().unwrap() > 0.0);
+    // provenance: the request (seed among it) and the revision of the binary
+    assert_eq!((v["request"]["n"].as_u64(), v["request"]["steps"].as_u64(), v["request"]["seed"].as_u64()), (Some(64), Some(200), Some(1)));
+    assert!(v["git_revision"].as_str().is_some_and(|r| !r.is_empty()), "{}", v["git_revision"]);
 }
 
 #[test]

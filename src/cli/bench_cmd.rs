@@ -88,7 +88,7 @@ pub fn run(a: BenchArgs) -> crate::Result<()> {
 fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate::Result<()> {
     let r = bench::race(req, against, threads)?;
     if json {
-        return super::print_json(&r);
+        return print_json_with_provenance(&r, req);
     }
     println!(
         "scene: N = {}, phi = {}, rate = {}, dt = {}, mu = {}, skin = {}, {} steps",
@@ -138,7 +138,7 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
 fn walls(req: &BenchRequest, sigma: f64, threads: usize, json: bool) -> crate::Result<()> {
     let r = bench::walls(req, sigma, threads)?;
     if json {
-        return super::print_json(&r);
+        return print_json_with_provenance(&r, req);
     }
     println!(
         "walls: N = {} ({} between the walls), phi = {}, sigma = {sigma}, dt = {}, mu = {}, {} steps, {} threads",
@@ -156,7 +156,7 @@ fn scaling(req: &BenchRequest, threads: usize, json: bool) -> crate::Result<()> 
     let peak = bench::peak_rss_bytes();
     let ratio = bench::scaling_ratio(&rows, 8000, 512000);
     if json {
-        return super::print_json(&serde_json::json!({ "threads": threads, "rows": rows, "peak_rss_bytes": peak, "ratio_8000_over_512000": ratio }));
+        return print_json_with_provenance(&serde_json::json!({ "threads": threads, "plan": bench::SCALING_PLAN, "rows": rows, "peak_rss_bytes": peak, "ratio_8000_over_512000": ratio }), req);
     }
     let plan = bench::SCALING_PLAN;
     println!(
@@ -186,7 +186,7 @@ fn scaling(req: &BenchRequest, threads: usize, json: bool) -> crate::Result<()> 
 fn accuracy(req: &BenchRequest, json: bool) -> crate::Result<()> {
     let a = bench::accuracy(req.seed)?;
     if json {
-        return super::print_json(&a);
+        return print_json_with_provenance(&a, req);
     }
     let f = |v: Option<f64>, w: usize| match v {
         Some(x) => format!("{x:>w$.3e}"),
@@ -216,4 +216,15 @@ fn accuracy(req: &BenchRequest, json: bool) -> crate::Result<()> {
     }
     println!("e_n, t_c: head-on collision of unit disks vs exp(-pi), pi; E drift: max |dE|/E0 of a mu = 0, gamma = 0 gas (256 disks, T = 200)");
     Ok(())
+}
+
+/// `v` as JSON with the request it answers (the seed among it) and the git revision of the
+/// binary, as every output of the project carries them.
+fn print_json_with_provenance<T: serde::Serialize>(v: &T, req: &BenchRequest) -> crate::Result<()> {
+    let mut out = serde_json::to_value(v).map_err(|e| Error::Other(e.to_string()))?;
+    if let Some(map) = out.as_object_mut() {
+        map.insert("request".into(), serde_json::to_value(req).map_err(|e| Error::Other(e.to_string()))?);
+        map.insert("git_revision".into(), crate::io::git_revision().into());
+    }
+    super::print_json(&out)
 }
