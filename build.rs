@@ -10,4 +10,8 @@ fn main() {
     println!("cargo:rustc-env=FRICJAM_GIT_REVISION={rev}");
     println!("cargo:rerun-if-changed=.git/HEAD");
     println!("cargo:rerun-if-changed=.git/index");
+    // an edit of what the binary is built from makes it dirty without touching the index
+    for built_from in ["src", "presets", "Cargo.toml", "Cargo.lock", "build.rs"] {
+        println!("cargo:rerun-if-changed={built_from}");
+    }
 }
