@@ -1,7 +1,9 @@
 //! Records the git revision for provenance in every output file.
 fn main() {
     let rev = std::process::Command::new("git")
-        .args(["describe", "--always", "--dirty", "--abbrev=12"])
+        // without optional locks git does not rewrite the index while it looks, which would make
+        // the next build see .git/index changed and run this script and the compile again
+        .args(["--no-optional-locks", "describe", "--always", "--dirty", "--abbrev=12"])
         .output()
         .ok()
         .filter(|o| o.status.success())
