@@ -68,11 +68,17 @@ fn tempdir() -> tempfile::TempDir {
     tempfile::tempdir().unwrap()
 }
 
-#[test]
-fn results_file_has_the_documented_layout_and_provenance() {
+/// A finished tiny run that keeps snapshots: its configuration and its directory.
+fn finished_tiny_run() -> (RunConfig, tempfile::TempDir) {
     let cfg = tiny_config("[output]\nsnapshots = true\n");
     let dir = tempdir();
     strain::run_all(&cfg, dir.path(), false, &Quiet).unwrap();
+    (cfg, dir)
+}
+
+#[test]
+fn results_file_has_the_documented_layout_and_provenance() {
+    let (cfg, dir) = finished_tiny_run();
     let path = strain::result_path(dir.path(), 0.8);
     let f = hdf5::File::open(&path).unwrap();
     for attr in ["seed", "config", "git_revision", "phi"] {
@@ -146,9 +152,7 @@ fn result_bits(path: &Path) -> Vec<(String, Vec<u64>)> {
 
 #[test]
 fn a_damaged_checkpoint_is_an_error_that_names_it() {
-    let cfg = tiny_config("[output]\nsnapshots = true\n");
-    let dir = tempdir();
-    strain::run_all(&cfg, dir.path(), false, &Quiet).unwrap();
+    let (_, dir) = finished_tiny_run();
     let ckpt = strain::checkpoint_path(dir.path(), 0.8);
     assert!(strain::read_checkpoint(&ckpt).is_ok());
     // a snapshot count that does not divide the stored values (once it made chunks(0) panic)
