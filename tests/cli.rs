@@ -129,3 +129,12 @@ fn shards_started_together_in_a_fresh_folder_both_finish() {
     let leftovers: Vec<_> = std::fs::read_dir(&out).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
 }
+
+#[test]
+fn version_names_the_revision_that_output_files_carry() {
+    // scripts (ci/nightly) record what ran from the binary itself, not from the work tree
+    let (code, out, err) = fricjam(&["--version"]);
+    assert_eq!(code, 0, "{err}");
+    let revision = fricjam::io::git_revision();
+    assert_eq!(out.trim(), format!("fricjam {} (git {revision})", env!("CARGO_PKG_VERSION")));
+}

@@ -15,7 +15,7 @@ pub mod stress_cmd;
 pub mod validate_cmd;
 
 #[derive(Parser, Debug)]
-#[command(name = "fricjam", version, about = "DEM engine and validation harness for sheared frictional disks")]
+#[command(name = "fricjam", version = concat!(env!("CARGO_PKG_VERSION"), " (git ", env!("FRICJAM_GIT_REVISION"), ")"), about = "DEM engine and validation harness for sheared frictional disks")]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
