@@ -303,10 +303,42 @@ impl Branch {
     }
 }
 
-/// " (line L)" for a toml error span.
+/// " (line L, key TABLE.KEY)" for a toml error span: the line it starts on, and the key of that
+/// line with the table it sits in, where the line holds one `key = value`.
 fn span_hint(text: &str, span: Option<std::ops::Range<usize>>) -> String {
-    match span {
-        Some(r) => format!(" (line {})", text[..r.start.min(text.len())].lines().count().max(1)),
-        None => String::new(),
+    let Some(r) = span else { return String::new() };
+    let at = r.start.min(text.len());
+    let line_start = text[..at].rfind('\n').map_or(0, |k| k + 1);
+    let line_no = text[..line_start].matches('\n').count() + 1;
+    let line = text[line_start..].lines().next().unwrap_or("");
+    let key = match line.split_once('=') {
+        Some((k, v)) if !v.contains('=') && !k.trim().is_empty() && !k.trim_start().starts_with('[') => Some(k.trim()),
+        _ => None,
+    };
+    let table = text[..line_start].lines().rev().map(str::trim).find(|l| l.starts_with('[')).map(|l| l.trim_matches(|c| c == '[' || c == ']').trim());
+    match (table, key) {
+        (Some(t), Some(k)) => format!(" (line {line_no}, key {t}.{k})"),
+        (None, Some(k)) => format!(" (line {line_no}, key {k})"),
+        _ => format!(" (line {line_no})"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{span_hint, RunConfig};
+
+    #[test]
+    fn a_parse_error_names_its_line_and_key() {
+        let text = "version = 1\nkind = \"strain\"\nseed = 1\n[system]\nn = 64\nphi = [0.8]\nbogus = 3\n";
+        let err = RunConfig::from_toml(text, "test").unwrap_err().to_string();
+        // the span starts at the line's first character: still that line, not the one before
+        assert!(err.contains("unknown field `bogus`") && err.contains("(line 7, key system.bogus)"), "{err}");
+        let at = |s: &str| text.find(s).map(|k| k..k + s.len());
+        assert_eq!(span_hint(text, at("64")), " (line 5, key system.n)");
+        assert_eq!(span_hint(text, at("1\nkind")), " (line 1, key version)");
+        // a table header or an inline table has no one key to name
+        assert_eq!(span_hint(text, at("[system]")), " (line 4)");
+        assert_eq!(span_hint("a = { b = 1, c = 2 }\n", Some(9..10)), " (line 1)");
+        assert_eq!(span_hint(text, None), "");
     }
 }
