@@ -70,6 +70,11 @@ pub fn write_simulation(g: &hdf5::Group, sim: &Simulation) -> Result<()> {
     io::write_attr_u64(g, "list_sort_particles", list.sort_particles as u64)
 }
 
+/// A checkpoint whose datasets do not fit together.
+fn damaged(file: &Path, what: String) -> Error {
+    Error::data(file.display(), format!("checkpoint {what}; the file is damaged or not written by fricjam: start the run again without --resume"))
+}
+
 fn attr_u64(g: &hdf5::Group, name: &str, file: &Path) -> Result<u64> {
     g.attr(name)
         .and_then(|a| a.read_scalar::<u64>())
@@ -105,6 +110,24 @@ pub fn read_simulation(g: &hdf5::Group, file: &Path) -> Result<Simulation> {
         role: roles,
     };
     let n = particles.len();
+    let p = &particles;
+    let per_particle: [(&str, usize); 12] = [
+        ("id", p.id.len()),
+        ("y", p.y.len()),
+        ("vx", p.vx.len()),
+        ("vy", p.vy.len()),
+        ("omega", p.omega.len()),
+        ("radius", p.radius.len()),
+        ("mass", p.mass.len()),
+        ("inertia_factor", p.inertia_factor.len()),
+        ("fx", p.fx.len()),
+        ("fy", p.fy.len()),
+        ("torque", p.torque.len()),
+        ("role", p.role.len()),
+    ];
+    if let Some((name, len)) = per_particle.iter().find(|(_, len)| *len != n) {
+        return Err(damaged(file, format!("dataset {name} has {len} entries but x has {n} (one per particle)")));
+    }
     let boundary = LeesEdwards {
         lx: a("lx")?,
         ly: a("ly")?,
@@ -119,13 +142,23 @@ pub fn read_simulation(g: &hdf5::Group, file: &Path) -> Result<Simulation> {
     list.j = read_u32(g, "pair_j", file)?;
     list.image_x = f("pair_image_x")?;
     list.image_y = f("pair_image_y")?;
-    list.spring = springs.chunks(2).map(|c| [c[0], c[1]]).collect();
+    if springs.len() % 2 != 0 {
+        return Err(damaged(file, format!("dataset pair_spring has {} values, not two per pair", springs.len())));
+    }
+    list.spring = springs.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
     list.x0 = f("list_x0")?;
     list.y0 = f("list_y0")?;
     list.offset0 = a("list_offset0")?;
     list.r_list = a("list_r_list")?;
     list.builds = attr_u64(g, "list_builds", file)?;
     list.sort_particles = attr_u64(g, "list_sort_particles", file)? != 0;
+    let per_pair = [("pair_image_x", list.image_x.len()), ("pair_image_y", list.image_y.len())];
+    if let Some((name, len)) = per_pair.iter().find(|(_, len)| *len != list.i.len()) {
+        return Err(damaged(file, format!("dataset {name} has {len} entries but pair_i has {} (one per pair)", list.i.len())));
+    }
+    if list.x0.len() != list.y0.len() || !(list.x0.is_empty() || list.x0.len() == n) {
+        return Err(damaged(file, format!("datasets list_x0 and list_y0 have {} and {} entries, not one per particle ({n})", list.x0.len(), list.y0.len())));
+    }
     // the next build finds each pair's spring among the pairs of its smaller index ([`PairList::rebuild`])
     let listed_in_order = list.i.windows(2).all(|w| w[0] <= w[1]) && list.i.iter().zip(&list.j).all(|(a, c)| a < c);
     if list.j.len() != list.i.len() || list.spring.len() != list.i.len() || list.i.iter().chain(&list.j).any(|&k| k as usize >= n) || !listed_in_order {
@@ -186,5 +219,29 @@ mod tests {
             let message = round_trip(&bad, dir.path(), name).err().map(|e| e.to_string()).unwrap_or_default();
             assert!(message.contains("sorted by i with i < j") && message.contains(name), "{name}: {message:?}");
         }
+    }
+
+    #[test]
+    fn a_checkpoint_whose_arrays_do_not_fit_together_is_an_error() {
+        let (p, b) = crate::prepare::random_packing(200, 0.8, 2).unwrap();
+        let sim = Simulation::new(p, b, crate::contact::ContactLaw::default(), 0.05, 0.5).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let mut short_vy = sim.clone();
+        short_vy.particles.vy.pop();
+        let mut no_image = sim.clone();
+        no_image.list.image_y.pop();
+        for (bad, name, says) in [(short_vy, "vy.h5", "dataset vy has 199 entries but x has 200"), (no_image, "image.h5", "dataset pair_image_y has")] {
+            let message = round_trip(&bad, dir.path(), name).err().map(|e| e.to_string()).unwrap_or_default();
+            assert!(message.contains(says) && message.contains(name), "{name}: {message:?}");
+        }
+        // an odd number of spring values: written by hand, since a list cannot hold half a spring
+        let path = dir.path().join("springs.h5");
+        let file = hdf5::File::create(&path).unwrap();
+        write_simulation(&file, &sim).unwrap();
+        file.unlink("pair_spring").unwrap();
+        let odd: Vec<f64> = vec![0.0; 2 * sim.list.i.len() - 1];
+        crate::io::write_f64(&file, "pair_spring", &odd).unwrap();
+        let message = read_simulation(&file, &path).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(message.contains("pair_spring has") && message.contains("not two per pair"), "{message:?}");
     }
 }
