@@ -88,6 +88,25 @@ impl Scene {
         if self.output_every == 0 {
             return Err(Error::invalid("output_every", 0, "must be >= 1"));
         }
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(Error::invalid("dt", self.dt, "must be finite and > 0"));
+        }
+        for (name, v) in [("shear_rate", self.shear_rate), ("initial_strain", self.initial_strain)] {
+            if !v.is_finite() {
+                return Err(Error::invalid(name, v, "must be finite"));
+            }
+        }
+        for (name, values) in [("particles.x", &p.x), ("particles.y", &p.y), ("particles.vx", &p.vx), ("particles.vy", &p.vy), ("particles.omega", &p.omega)] {
+            if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+                return Err(Error::invalid(&format!("{name}[{k}]"), values[k], "must be finite"));
+            }
+        }
+        // LAMMPS and the comparison both match particles by id
+        let mut ids = p.id.clone();
+        ids.sort_unstable();
+        if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+            return Err(Error::invalid("particles.id", w[0], "ids must be distinct (each appears once)"));
+        }
         self.contact.validate()
     }
 
@@ -194,4 +213,36 @@ pub fn generate(req: &SceneRequest) -> Result<Scene> {
     }
     scene.validate()?;
     Ok(scene)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Scene;
+    use std::path::Path;
+
+    fn chain() -> Scene {
+        Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes/chain3.json")).unwrap()
+    }
+
+    #[test]
+    fn a_scene_that_cannot_run_names_its_field() {
+        let mut cases: Vec<(Scene, &str)> = Vec::new();
+        let mut s = chain();
+        s.dt = 0.0;
+        cases.push((s, "dt"));
+        let mut s = chain();
+        s.particles.vx[1] = f64::NAN;
+        cases.push((s, "particles.vx[1]"));
+        let mut s = chain();
+        s.particles.id[2] = s.particles.id[0];
+        cases.push((s, "particles.id"));
+        let mut s = chain();
+        s.shear_rate = f64::INFINITY;
+        cases.push((s, "shear_rate"));
+        for (scene, field) in cases {
+            let e = scene.validate().unwrap_err().to_string();
+            assert!(e.contains(&format!("invalid {field} ")), "{field}: {e}");
+        }
+        chain().validate().unwrap();
+    }
 }
