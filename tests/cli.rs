@@ -138,3 +138,13 @@ fn version_names_the_revision_that_output_files_carry() {
     let revision = fricjam::io::git_revision();
     assert_eq!(out.trim(), format!("fricjam {} (git {revision})", env!("CARGO_PKG_VERSION")));
 }
+
+#[test]
+fn stress_given_a_preset_name_as_its_file_points_to_preset() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("never");
+    let (code, _, err) = fricjam(&["stress", "quick-stress", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("(for the preset, `--preset quick-stress`)"), "{err}");
+    assert!(!out.exists());
+}

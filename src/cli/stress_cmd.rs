@@ -142,7 +142,12 @@ fn selection(a: &StressArgs) -> Result<PointSelection> {
 pub fn load(a: &StressArgs) -> Result<StressConfig> {
     match (&a.config, &a.preset) {
         (Some(p), None) => {
-            let text = std::fs::read_to_string(p).map_err(|e| Error::data(p.display(), format!("cannot read: {e}")))?;
+            let text = std::fs::read_to_string(p).map_err(|e| {
+                let name = p.to_string_lossy();
+                // a preset's name where a file was meant: `run` takes both, `stress` asks for --preset
+                let hint = if PRESET_NAMES.contains(&name.as_ref()) { format!(" (for the preset, `--preset {name}`)") } else { String::new() };
+                Error::data(p.display(), format!("cannot read: {e}{hint}"))
+            })?;
             StressConfig::parse(&text, &p.display().to_string())
         }
         (None, Some(name)) => {
