@@ -148,3 +148,14 @@ fn stress_given_a_preset_name_as_its_file_points_to_preset() {
     assert!(err.contains("(for the preset, `--preset quick-stress`)"), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn plot_of_a_run_directory_with_nothing_finished_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, config, _) = fricjam(&["preset", "show", "quick"]);
+    std::fs::write(dir.path().join("config.toml"), config).unwrap();
+    let (code, _, err) = fricjam(&["plot", dir.path().to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("no packing fraction has finished yet") && err.contains("nothing to plot"), "{err}");
+    assert!(!dir.path().join("flow_curves.png").exists());
+}

@@ -58,6 +58,9 @@ pub fn run(a: PlotArgs) -> Result<()> {
             return plot_stress_run(&a, &dir, &cfg);
         }
         let files: Vec<PathBuf> = cfg.system.phi.iter().map(|&phi| crate::protocol::strain::result_path(&dir, phi)).filter(|p| p.exists()).collect();
+        if files.is_empty() {
+            return Err(Error::data(dir.display(), format!("no packing fraction has finished yet (no phi_*.h5 of the {} in config.toml): nothing to plot; finish the run with `fricjam run --resume {}`", cfg.system.phi.len(), dir.display())));
+        }
         return run(PlotArgs { files, out: a.out.clone().or(Some(dir)), ..a });
     }
     let out = a.out.clone().unwrap_or_else(|| a.files[0].parent().map(|p| p.to_path_buf()).unwrap_or_default());

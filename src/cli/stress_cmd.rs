@@ -227,6 +227,8 @@ pub fn execute_with_model(
     }
     if !no_plots && !records.is_empty() {
         figures(cfg, out, &records, &grid, model)?;
+    } else if !no_plots {
+        eprintln!("note: no point in {} has finished yet, so no figures", out.display());
     }
     Ok(())
 }
