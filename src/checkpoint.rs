@@ -162,10 +162,7 @@ pub fn read_simulation(g: &hdf5::Group, file: &Path) -> Result<Simulation> {
     // the next build finds each pair's spring among the pairs of its smaller index ([`PairList::rebuild`])
     let listed_in_order = list.i.windows(2).all(|w| w[0] <= w[1]) && list.i.iter().zip(&list.j).all(|(a, c)| a < c);
     if list.j.len() != list.i.len() || list.spring.len() != list.i.len() || list.i.iter().chain(&list.j).any(|&k| k as usize >= n) || !listed_in_order {
-        return Err(Error::data(
-            file.display(),
-            "checkpoint pair list is inconsistent (pair_i, pair_j and pair_spring must have one entry per pair, indices below the particle count, sorted by i with i < j, as a list build writes them); the file is damaged or not written by fricjam: start the run again without --resume",
-        ));
+        return Err(damaged(file, "pair list is inconsistent (pair_i, pair_j and pair_spring must have one entry per pair, indices below the particle count, sorted by i with i < j, as a list build writes them)".to_string()));
     }
     Ok(Simulation {
         particles,
