@@ -87,7 +87,7 @@ fn run_takes_a_stress_configuration() {
     // rerunning skips the finished point
     let (code, _, err) = fricjam(&["run", "--resume", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("0 computed, 1 already finished"), "{err}");
+    assert!(err.contains("0 computed, 1 already done; 1 finished and 0 failed"), "{err}");
     // `fricjam plot DIR` redraws the stress figures from the finished points
     let figs = out.join("figures");
     std::fs::remove_dir_all(&figs).ok();
@@ -97,6 +97,31 @@ fn run_takes_a_stress_configuration() {
     // a model needs all four parameters
     let (code, _, err) = fricjam(&["plot", out.to_str().unwrap(), "--model-a0", "100"]);
     assert_eq!(code, 2, "{err}");
+}
+
+#[test]
+fn a_sweep_with_a_failed_point_says_so_and_exits_1() {
+    // walls one d_max thick under sigma = 5e-2: a bulk disk gets behind a wall (tests/stress.rs)
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("s.toml");
+    std::fs::write(
+        &cfg,
+        "version = 1\nkind = \"stress\"\nseed = 5\n[system]\nn = 128\nphi = [0.7975]\n[stress]\nsigma = [5e-2]\nwall_thickness = 1.0\nstart_rate = 1e-3\nstart_strain = 0.05\nt_run = 300.0\njam_window = 50.0\nprofile_interval = 50.0\nprofile_bins = 4\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let (code, _, err) = fricjam(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("escaped behind a wall") && err.contains("1 of the 1 points"), "{err}");
+    assert!(out.join("summary_failed.csv").exists() && out.join("points/phi_0.7975_sigma_5.000e-2_s0.failed.h5").exists());
+    // a rerun does not run it again, and says so again
+    let (code, _, err) = fricjam(&["run", "--resume", out.to_str().unwrap()]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("0 computed, 1 already done; 0 finished and 1 failed"), "{err}");
+    // drawing the figures lists it and succeeds
+    let (code, _, err) = fricjam(&["plot", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("failed: point 0"), "{err}");
 }
 
 #[test]

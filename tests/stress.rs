@@ -2,7 +2,8 @@
 //! profile of a steady flowing state equals the imposed stress, a jammed packing under zero
 //! stress stays at rest, a wall dragging one disk follows the hand calculation, bad input is
 //! rejected with a message naming the field, a small run's summary is pinned by a snapshot,
-//! and a sweep resumes without recomputing finished points.
+//! a sweep resumes without recomputing finished points, and a point whose run fails is
+//! recorded while the sweep goes on.
 
 use fricjam::contact::ContactLaw;
 use fricjam::forces::{self, Execution};
@@ -189,7 +190,7 @@ fn jammed_packing_under_zero_stress_stays_at_rest() {
         sample: 0,
         seed: 3,
     };
-    let r = stress::run_point(start, &spec, &p).unwrap();
+    let r = stress::run_point(start, &spec, &p).unwrap().finished().unwrap();
     let s = &r.series;
     let max_after = |t0: f64| {
         s.t.iter().zip(&s.gamma_dot).filter(|(t, _)| **t >= t0).fold(0.0f64, |m, (_, g)| m.max(g.abs()))
@@ -408,4 +409,46 @@ fn killed_sweep_resumes_without_recomputing() {
     };
     let e = stress::run_sweep(128, &[0.7975], &law(), DEFAULT_DT, 5, &other, dir.path(), "", PointSelection::All).unwrap_err();
     assert!(e.to_string().contains("different configuration"), "{e}");
+}
+
+/// With walls one d_max thick, N = 128 at phi = 0.7975 (seed 5, `small_protocol`), this stress
+/// drives bulk disk 84 behind the bottom wall at step 4560 (found by trying 2e-2 .. 2e-1).
+const ESCAPE_SIGMA: f64 = 5e-2;
+
+#[test]
+fn a_failed_point_is_recorded_and_the_sweep_goes_on() {
+    // walls one d_max thick under a stress far above the plastic branch's: a bulk disk is
+    // driven through the thin layer, which the wall check reports; the other point flows
+    let p = StressProtocol {
+        wall_thickness: 1.0,
+        ..small_protocol(vec![1e-4, ESCAPE_SIGMA], 300.0)
+    };
+    let run = |dir: &std::path::Path| stress::run_sweep(128, &[0.7975], &law(), DEFAULT_DT, 5, &p, dir, "test = true", PointSelection::All).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let r = run(dir.path());
+    assert_eq!(r.computed, vec![0, 1]);
+    assert_eq!(r.records.iter().map(|x| x.index).collect::<Vec<_>>(), vec![0], "the flowing point is finished");
+    assert_eq!(r.failed.len(), 1, "{:?}", r.failed);
+    let f = &r.failed[0];
+    assert_eq!((f.index, f.sigma), (1, ESCAPE_SIGMA));
+    assert!(f.message.contains("escaped behind a wall") && f.message.contains("stress.wall_thickness"), "{}", f.message);
+    assert!(f.t_end > 0.0 && f.t_end < p.t_run, "stopped at t = {}", f.t_end);
+    let cell = r.grid.iter().find(|c| c.sigma == ESCAPE_SIGMA).unwrap();
+    assert_eq!((cell.samples_done, cell.samples_failed), (0, 1));
+    // its file carries the provenance, the message and the series up to the failure
+    let spec = stress::points(&[0.7975], &p, 5).remove(1);
+    let file = hdf5::File::open(dir.path().join("points").join(spec.failure_file_name())).unwrap();
+    for a in ["seed", "config", "git_revision", "point_key"] {
+        assert!(file.attr(a).is_ok(), "attribute {a} missing");
+    }
+    let g = file.group(&spec.group_name()).unwrap();
+    let t: Vec<f64> = g.dataset("t").unwrap().read_raw().unwrap();
+    assert!(!t.is_empty() && *t.last().unwrap() <= f.t_end, "{t:?}");
+    assert!(!dir.path().join("points").join(spec.file_name()).exists(), "no finished file for a failed point");
+    let csv = std::fs::read_to_string(dir.path().join("summary_failed.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 2, "{csv}");
+    // a rerun skips both (the failure would repeat: the run is deterministic)
+    let again = run(dir.path());
+    assert_eq!((again.computed.clone(), again.skipped.clone()), (vec![], vec![0, 1]));
+    assert_eq!((again.records.clone(), again.failed.clone()), (r.records.clone(), r.failed.clone()));
 }

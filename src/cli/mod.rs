@@ -72,6 +72,10 @@ fn dispatch(command: Command) -> i32 {
     };
     match result {
         Ok(()) => 0,
+        Err(e @ crate::Error::PointsFailed { .. }) => {
+            eprintln!("error: {e}");
+            1
+        }
         Err(e) => {
             eprintln!("error: {e}");
             2

@@ -195,7 +195,7 @@ pub fn execute_with_model(
     // the run directory names its configuration (for `fricjam run --resume` and `fricjam plot DIR`)
     // every shard of the sweep writes it, perhaps at once
     crate::io::write_atomically_by(&out.join("config.toml"), to_run_config(cfg).to_toml().as_bytes(), crate::io::Writers::Shards)?;
-    let (records, grid) = if summary_only {
+    let summary = if summary_only {
         stress::write_summary(cfg.system.n, &cfg.system.phi, &cfg.contact, cfg.dt, cfg.seed, p, out, &toml_text)?
     } else {
         let r = stress::run_sweep(
@@ -210,19 +210,21 @@ pub fn execute_with_model(
             selection,
         )?;
         eprintln!(
-            "{} points: {} computed, {} already finished; {} in the output",
+            "{} points: {} computed, {} already done; {} finished and {} failed in the output",
             r.total_points,
             r.computed.len(),
             r.skipped.len(),
-            r.records.len()
+            r.records.len(),
+            r.failed.len()
         );
-        (r.records, r.grid)
+        stress::Summary { records: r.records, failed: r.failed, grid: r.grid }
     };
-    println!("phi,sigma,samples_done,jammed,tau_jam_mean,gamma_dot_flow_mean");
+    let stress::Summary { records, failed, grid } = summary;
+    println!("phi,sigma,samples_done,samples_failed,jammed,tau_jam_mean,gamma_dot_flow_mean");
     for c in &grid {
         println!(
-            "{},{:e},{},{},{:.1},{:.3e}",
-            c.phi, c.sigma, c.samples_done, c.jammed, c.tau_jam_mean, c.gamma_dot_flow_mean
+            "{},{:e},{},{},{},{:.1},{:.3e}",
+            c.phi, c.sigma, c.samples_done, c.samples_failed, c.jammed, c.tau_jam_mean, c.gamma_dot_flow_mean
         );
     }
     if !no_plots && !records.is_empty() {
@@ -230,7 +232,18 @@ pub fn execute_with_model(
     } else if !no_plots {
         eprintln!("note: no point in {} has finished yet, so no figures", out.display());
     }
-    Ok(())
+    if failed.is_empty() {
+        return Ok(());
+    }
+    for f in &failed {
+        eprintln!("failed: point {} (phi {}, sigma {:e}, sample {}) at t = {:.2}: {}", f.index, f.phi, f.sigma, f.sample, f.t_end, f.message);
+    }
+    if summary_only {
+        // the summary and figures are what was asked for; the sweep that failed said so
+        return Ok(());
+    }
+    let total = stress::points(&cfg.system.phi, p, cfg.seed).len();
+    Err(Error::PointsFailed { failed: failed.len(), total, out: out.display().to_string() })
 }
 
 /// Fig. 3 per phi (sample 0, all sigma), Fig. 4 (if the grid allows), Fig. 6.

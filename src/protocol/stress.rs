@@ -24,6 +24,12 @@
 //! point configuration (a file from a different configuration is an error, never silently
 //! reused). `PointSelection` runs one point or a shard, so points can be run as independent
 //! processes. The summary (CSV and HDF5) is written from whatever point files exist.
+//!
+//! A point whose run fails (its state goes non-finite, or a bulk disk gets behind a wall)
+//! does not stop the sweep: it is written as `<point>.failed.h5` (the message and the series
+//! so far), listed in `summary_failed.csv`, counted in the grid's `samples_failed`, and
+//! skipped by a rerun (the run is deterministic; remove the file to run it again). The CLI
+//! exits with code 1 when the output holds failed points.
 
 use crate::contact::ContactLaw;
 use crate::io;
@@ -267,6 +273,10 @@ impl PointSpec {
     pub fn group_name(&self) -> String {
         format!("phi_{:.4}_sigma_{:.3e}_s{}", self.phi, self.sigma, self.sample)
     }
+    /// The file of the point's failure, if it failed ([`PointFailure`]).
+    pub fn failure_file_name(&self) -> String {
+        format!("{}.failed.h5", self.group_name())
+    }
 }
 
 /// SplitMix64 of the master seed, phi and the sample: the packing seed of a start state.
@@ -465,13 +475,49 @@ impl JamDetector {
     }
 }
 
-/// Run the stress-controlled part of one point from a start state.
-pub fn run_point(start: Simulation, spec: &PointSpec, protocol: &StressProtocol) -> Result<PointResult> {
+/// A point that stopped before its end: the state went non-finite, or a bulk disk got behind
+/// a wall ([`WallSystem::check_contained`]). It keeps the series up to its last sample.
+#[derive(Clone, Debug, Serialize)]
+pub struct PointFailure {
+    pub spec: PointSpec,
+    pub geometry: walls::WallGeometry,
+    /// What stopped it (the engine's or the wall check's message).
+    pub message: String,
+    /// Steps done and the time reached when it stopped.
+    pub steps: u64,
+    pub t_end: f64,
+    pub wall_s: f64,
+    #[serde(skip)]
+    pub series: Series,
+}
+
+/// How a point ended.
+#[derive(Clone, Debug)]
+pub enum PointOutcome {
+    /// Ran to t_run or jammed.
+    Finished(PointResult),
+    /// Stopped by a failure of the run itself; a sweep records it and goes on.
+    Failed(PointFailure),
+}
+
+impl PointOutcome {
+    /// The finished result, or the failure's message as an error.
+    pub fn finished(self) -> Result<PointResult> {
+        match self {
+            PointOutcome::Finished(r) => Ok(r),
+            PointOutcome::Failed(f) => Err(Error::Other(f.message)),
+        }
+    }
+}
+
+/// Run the stress-controlled part of one point from a start state. `Err` only for what stops
+/// it before it starts (walls that cannot be cut); a failure of the run is an outcome.
+pub fn run_point(start: Simulation, spec: &PointSpec, protocol: &StressProtocol) -> Result<PointOutcome> {
     run_point_in_stretches(start, spec, protocol, u64::MAX)
 }
 
 /// [`run_point`] with the engine's stretches at most `max_stretch` steps long (1: step by step).
-fn run_point_in_stretches(start: Simulation, spec: &PointSpec, protocol: &StressProtocol, max_stretch: u64) -> Result<PointResult> {
+fn run_point_in_stretches(start: Simulation, spec: &PointSpec, protocol: &StressProtocol, max_stretch: u64) -> Result<PointOutcome> {
     let t0 = Instant::now();
     let mut ws = WallSystem::from_sheared(start, protocol.wall_thickness, spec.sigma)?;
     let dt = ws.sim.dt;
@@ -521,7 +567,9 @@ fn run_point_in_stretches(start: Simulation, spec: &PointSpec, protocol: &Stress
             }
             stretch_end = end.min(total);
             trace.clear();
-            ws.run(stretch_end - (k - 1), &mut trace)?;
+            if let Err(e) = ws.run(stretch_end - (k - 1), &mut trace) {
+                return Ok(failed(&ws, spec, e, t0, s));
+            }
         }
         // this step's wall velocity and displacement
         let [velocity, displacement] = trace[(k - 1 - (stretch_end - trace.len() as u64)) as usize];
@@ -532,7 +580,9 @@ fn run_point_in_stretches(start: Simulation, spec: &PointSpec, protocol: &Stress
         if k % every == 0 {
             debug_assert_eq!(k, stretch_end, "a sample reads the state at a stretch's end");
             let b = record(&ws, &mut s, t);
-            ws.check_contained()?;
+            if let Err(e) = ws.check_contained() {
+                return Ok(failed(&ws, spec, e, t0, s));
+            }
             for i in 0..bins {
                 acc_sig[i] += b.sigma_profile[i];
                 if b.vx_profile[i].is_finite() {
@@ -586,7 +636,7 @@ fn run_point_in_stretches(start: Simulation, spec: &PointSpec, protocol: &Stress
     let (sb, sbs) = me(&pick(&s.sigma_bulk));
     let (p, _) = me(&pick(&s.pressure));
     let (z, _) = me(&pick(&s.z));
-    Ok(PointResult {
+    Ok(PointOutcome::Finished(PointResult {
         spec: spec.clone(),
         geometry: ws.geometry.clone(),
         tau_jam,
@@ -601,6 +651,18 @@ fn run_point_in_stretches(start: Simulation, spec: &PointSpec, protocol: &Stress
         z_flow: z,
         wall_s: t0.elapsed().as_secs_f64(),
         series: s,
+    }))
+}
+
+fn failed(ws: &WallSystem, spec: &PointSpec, e: Error, t0: Instant, series: Series) -> PointOutcome {
+    PointOutcome::Failed(PointFailure {
+        spec: spec.clone(),
+        geometry: ws.geometry.clone(),
+        message: e.to_string(),
+        steps: ws.sim.step,
+        t_end: ws.sim.time,
+        wall_s: t0.elapsed().as_secs_f64(),
+        series,
     })
 }
 
@@ -649,31 +711,54 @@ const POINT_ATTRS: [&str; 8] = [
 
 fn write_point(path: &Path, r: &PointResult, key: &str, master_seed: u64, config_toml: &str) -> Result<()> {
     io::write_h5_atomically(path, |f| {
+        let g = write_point_group(f, &r.spec, key, master_seed, config_toml)?;
+        io::write_attr_u64(&g, "jammed", r.jammed as u64)?;
+        io::write_attr_u64(&g, "steps", r.steps)?;
+        let vals = [
+            r.tau_jam,
+            r.gamma_dot_flow,
+            r.gamma_dot_flow_sem,
+            r.sigma_bulk_flow,
+            r.sigma_bulk_flow_sem,
+            r.pressure_flow,
+            r.z_flow,
+            r.t_end,
+        ];
+        for (name, v) in POINT_ATTRS.iter().zip(vals) {
+            io::write_attr_f64(&g, name, v)?;
+        }
+        io::write_attr_f64(&g, "wall_s", r.wall_s)?;
+        write_geometry_and_series(&g, &r.geometry, &r.series)
+    })
+}
+
+/// A failed point's file: the point's attributes, `failure` (the message), `steps`, `t_end`,
+/// `wall_s`, and the series up to its last sample.
+fn write_failure(path: &Path, r: &PointFailure, key: &str, master_seed: u64, config_toml: &str) -> Result<()> {
+    io::write_h5_atomically(path, |f| {
+        let g = write_point_group(f, &r.spec, key, master_seed, config_toml)?;
+        io::write_attr_str(&g, "failure", &r.message)?;
+        io::write_attr_u64(&g, "steps", r.steps)?;
+        io::write_attr_f64(&g, "t_end", r.t_end)?;
+        io::write_attr_f64(&g, "wall_s", r.wall_s)?;
+        write_geometry_and_series(&g, &r.geometry, &r.series)
+    })
+}
+
+/// The provenance and point key on the file, and the point's group with its identity.
+fn write_point_group(f: &hdf5::Group, spec: &PointSpec, key: &str, master_seed: u64, config_toml: &str) -> Result<hdf5::Group> {
     io::write_provenance(f, master_seed, config_toml)?;
     io::write_attr_str(f, "point_key", key)?;
-    let g = f.create_group(&r.spec.group_name()).map_err(io::h5err("group"))?;
-    io::write_attr_f64(&g, "phi", r.spec.phi)?;
-    io::write_attr_f64(&g, "sigma", r.spec.sigma)?;
-    io::write_attr_u64(&g, "sample", r.spec.sample as u64)?;
-    io::write_attr_u64(&g, "point", r.spec.index as u64)?;
-    io::write_attr_u64(&g, "seed", r.spec.seed)?;
-    io::write_attr_u64(&g, "jammed", r.jammed as u64)?;
-    io::write_attr_u64(&g, "steps", r.steps)?;
-    let vals = [
-        r.tau_jam,
-        r.gamma_dot_flow,
-        r.gamma_dot_flow_sem,
-        r.sigma_bulk_flow,
-        r.sigma_bulk_flow_sem,
-        r.pressure_flow,
-        r.z_flow,
-        r.t_end,
-    ];
-    for (name, v) in POINT_ATTRS.iter().zip(vals) {
-        io::write_attr_f64(&g, name, v)?;
-    }
-    io::write_attr_f64(&g, "wall_s", r.wall_s)?;
-    let geo = &r.geometry;
+    let g = f.create_group(&spec.group_name()).map_err(io::h5err("group"))?;
+    io::write_attr_f64(&g, "phi", spec.phi)?;
+    io::write_attr_f64(&g, "sigma", spec.sigma)?;
+    io::write_attr_u64(&g, "sample", spec.sample as u64)?;
+    io::write_attr_u64(&g, "point", spec.index as u64)?;
+    io::write_attr_u64(&g, "seed", spec.seed)?;
+    Ok(g)
+}
+
+fn write_geometry_and_series(g: &hdf5::Group, geo: &walls::WallGeometry, s: &Series) -> Result<()> {
     for (name, v) in [
         ("lx", geo.lx),
         ("gap", geo.gap),
@@ -681,12 +766,11 @@ fn write_point(path: &Path, r: &PointResult, key: &str, master_seed: u64, config
         ("y_top", geo.y_top),
         ("top_mass", geo.top_mass),
     ] {
-        io::write_attr_f64(&g, name, v)?;
+        io::write_attr_f64(g, name, v)?;
     }
-    io::write_attr_u64(&g, "n_bulk", geo.n_bulk as u64)?;
-    io::write_attr_u64(&g, "n_top", geo.n_top as u64)?;
-    io::write_attr_u64(&g, "n_bottom", geo.n_bottom as u64)?;
-    let s = &r.series;
+    io::write_attr_u64(g, "n_bulk", geo.n_bulk as u64)?;
+    io::write_attr_u64(g, "n_top", geo.n_top as u64)?;
+    io::write_attr_u64(g, "n_bottom", geo.n_bottom as u64)?;
     for (name, v) in [
         ("t", &s.t),
         ("gamma_dot", &s.gamma_dot),
@@ -700,13 +784,12 @@ fn write_point(path: &Path, r: &PointResult, key: &str, master_seed: u64, config
         ("profile_t", &s.profile_t),
         ("profile_y", &s.profile_y),
     ] {
-        io::write_f64(&g, name, v)?;
+        io::write_f64(g, name, v)?;
     }
     let (rows, cols) = (s.profile_t.len(), s.profile_y.len());
-    io::write_f64_2d(&g, "vx_profile", rows, cols, &s.vx_profile)?;
-    io::write_f64_2d(&g, "sigma_profile", rows, cols, &s.sigma_profile)?;
+    io::write_f64_2d(g, "vx_profile", rows, cols, &s.vx_profile)?;
+    io::write_f64_2d(g, "sigma_profile", rows, cols, &s.sigma_profile)?;
     Ok(())
-    })
 }
 
 /// The summary numbers of a finished point, read back from its file.
@@ -765,6 +848,40 @@ pub fn read_point(path: &Path, spec: &PointSpec) -> Result<(String, PointRecord)
     ))
 }
 
+/// A failed point, read back from its failure file.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FailedRecord {
+    pub index: usize,
+    pub phi: f64,
+    pub sigma: f64,
+    pub sample: usize,
+    pub seed: u64,
+    /// The time the run reached.
+    pub t_end: f64,
+    pub message: String,
+}
+
+/// Read a failure file: its key and its record.
+pub fn read_failure(path: &Path, spec: &PointSpec) -> Result<(String, FailedRecord)> {
+    let f = hdf5::File::open(path).map_err(|e| Error::data(path.display(), format!("cannot open: {e}")))?;
+    let key = io::read_attr_str(&f, "point_key", path)?;
+    let g = f
+        .group(&spec.group_name())
+        .map_err(|e| Error::data(path.display(), format!("group {}: {e}", spec.group_name())))?;
+    Ok((
+        key,
+        FailedRecord {
+            index: spec.index,
+            phi: spec.phi,
+            sigma: spec.sigma,
+            sample: spec.sample,
+            seed: spec.seed,
+            t_end: io::read_attr_f64(&g, "t_end", path)?,
+            message: io::read_attr_str(&g, "failure", path)?,
+        },
+    ))
+}
+
 /// Read the recorded (t, gamma_dot) series of a point file.
 pub fn read_time_series(path: &Path, spec: &PointSpec) -> Result<(Vec<f64>, Vec<f64>)> {
     let f = hdf5::File::open(path).map_err(|e| Error::data(path.display(), format!("cannot open: {e}")))?;
@@ -780,6 +897,8 @@ pub struct GridCell {
     pub phi: f64,
     pub sigma: f64,
     pub samples_done: usize,
+    /// Samples whose run failed ([`FailedRecord`]); not in the means.
+    pub samples_failed: usize,
     pub jammed: usize,
     pub tau_jam_mean: f64,
     pub tau_jam_sem: f64,
@@ -793,6 +912,8 @@ pub struct SweepReport {
     pub computed: Vec<usize>,
     pub skipped: Vec<usize>,
     pub records: Vec<PointRecord>,
+    /// Points that stopped before their end (each has a `.failed.h5` file); a rerun skips them.
+    pub failed: Vec<FailedRecord>,
     pub grid: Vec<GridCell>,
     pub points_dir: PathBuf,
 }
@@ -823,16 +944,29 @@ pub fn run_sweep(
     std::fs::create_dir_all(&dir).map_err(|e| Error::data(dir.display(), format!("cannot create: {e}")))?;
     let (mut computed, mut skipped) = (Vec::new(), Vec::new());
     let mut cached: Option<((u64, u64), Simulation)> = None;
+    let different = |path: &Path| {
+        Error::data(
+            path.display(),
+            "was written with a different configuration for this point; use a new output folder or remove the file",
+        )
+    };
     for spec in all.iter().filter(|p| selection.contains(p.index, all.len())) {
         let path = dir.join(spec.file_name());
+        let failure_path = dir.join(spec.failure_file_name());
         let key = point_key(n, spec, law, dt, protocol);
         if path.exists() {
             let (old, _) = read_point(&path, spec)?;
             if old != key {
-                return Err(Error::data(
-                    path.display(),
-                    "was written with a different configuration for this point; use a new output folder or remove the file",
-                ));
+                return Err(different(&path));
+            }
+            skipped.push(spec.index);
+            continue;
+        }
+        // the run is deterministic: a failed point would fail again
+        if failure_path.exists() {
+            let (old, _) = read_failure(&failure_path, spec)?;
+            if old != key {
+                return Err(different(&failure_path));
             }
             skipped.push(spec.index);
             continue;
@@ -846,19 +980,33 @@ pub fn run_sweep(
                 s
             }
         };
-        let r = run_point(start, spec, protocol)?;
-        write_point(&path, &r, &key, seed, config_toml)?;
+        match run_point(start, spec, protocol)? {
+            PointOutcome::Finished(r) => write_point(&path, &r, &key, seed, config_toml)?,
+            PointOutcome::Failed(f) => {
+                eprintln!("point {} ({}) failed: {}", spec.index, spec.group_name(), f.message);
+                write_failure(&failure_path, &f, &key, seed, config_toml)?
+            }
+        }
         computed.push(spec.index);
     }
-    let (records, grid) = write_summary(n, phis, law, dt, seed, protocol, out, config_toml)?;
+    let summary = write_summary(n, phis, law, dt, seed, protocol, out, config_toml)?;
     Ok(SweepReport {
         total_points: all.len(),
         computed,
         skipped,
-        records,
-        grid,
+        records: summary.records,
+        failed: summary.failed,
+        grid: summary.grid,
         points_dir: dir,
     })
+}
+
+/// What the output holds: the finished points, the failed ones, and the grid of their means.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub records: Vec<PointRecord>,
+    pub failed: Vec<FailedRecord>,
+    pub grid: Vec<GridCell>,
 }
 
 /// Collect the finished points of the configured grid and write the summary files.
@@ -872,15 +1020,24 @@ pub fn write_summary(
     protocol: &StressProtocol,
     out: &Path,
     config_toml: &str,
-) -> Result<(Vec<PointRecord>, Vec<GridCell>)> {
+) -> Result<Summary> {
     let dir = points_dir(out);
-    let mut records = Vec::new();
+    let (mut records, mut failed) = (Vec::new(), Vec::new());
     for spec in points(phis, protocol, seed) {
+        let key = point_key(n, &spec, law, dt, protocol);
         let path = dir.join(spec.file_name());
         if path.exists() {
-            let (key, rec) = read_point(&path, &spec)?;
-            if key == point_key(n, &spec, law, dt, protocol) {
+            let (old, rec) = read_point(&path, &spec)?;
+            if old == key {
                 records.push(rec);
+            }
+            continue;
+        }
+        let path = dir.join(spec.failure_file_name());
+        if path.exists() {
+            let (old, rec) = read_failure(&path, &spec)?;
+            if old == key {
+                failed.push(rec);
             }
         }
     }
@@ -903,6 +1060,7 @@ pub fn write_summary(
                 phi,
                 sigma,
                 samples_done: k,
+                samples_failed: failed.iter().filter(|r| r.phi == phi && r.sigma == sigma).count(),
                 jammed: taus.iter().filter(|r| r.jammed).count(),
                 tau_jam_mean: m,
                 tau_jam_sem: sem,
@@ -919,13 +1077,18 @@ pub fn write_summary(
         );
     }
     io::write_atomically_by(&out.join("summary.csv"), csv.as_bytes(), io::Writers::Shards)?;
-    let mut gcsv = String::from("phi,sigma,samples_done,jammed,tau_jam_mean,tau_jam_sem,gamma_dot_flow_mean\n");
+    let mut gcsv = String::from("phi,sigma,samples_done,samples_failed,jammed,tau_jam_mean,tau_jam_sem,gamma_dot_flow_mean\n");
     for c in &grid {
         gcsv += &format!(
-            "{},{:e},{},{},{},{},{:e}\n",
-            c.phi, c.sigma, c.samples_done, c.jammed, c.tau_jam_mean, c.tau_jam_sem, c.gamma_dot_flow_mean
+            "{},{:e},{},{},{},{},{},{:e}\n",
+            c.phi, c.sigma, c.samples_done, c.samples_failed, c.jammed, c.tau_jam_mean, c.tau_jam_sem, c.gamma_dot_flow_mean
         );
     }
+    let mut fcsv = String::from("point,phi,sigma,sample,seed,t_end,message\n");
+    for r in &failed {
+        fcsv += &format!("{},{},{:e},{},{},{},\"{}\"\n", r.index, r.phi, r.sigma, r.sample, r.seed, r.t_end, r.message.replace('"', "\"\""));
+    }
+    io::write_atomically_by(&out.join("summary_failed.csv"), fcsv.as_bytes(), io::Writers::Shards)?;
     io::write_atomically_by(&out.join("summary_grid.csv"), gcsv.as_bytes(), io::Writers::Shards)?;
     io::write_h5_atomically_by(&out.join("summary.h5"), io::Writers::Shards, |f| {
         io::write_provenance(f, seed, config_toml)?;
@@ -935,6 +1098,7 @@ pub fn write_summary(
         io::write_f64_2d(f, "tau_jam_mean", np, ns, &grid.iter().map(|c| c.tau_jam_mean).collect::<Vec<_>>())?;
         io::write_f64_2d(f, "tau_jam_sem", np, ns, &grid.iter().map(|c| c.tau_jam_sem).collect::<Vec<_>>())?;
         io::write_f64_2d(f, "samples_done", np, ns, &grid.iter().map(|c| c.samples_done as f64).collect::<Vec<_>>())?;
+        io::write_f64_2d(f, "samples_failed", np, ns, &grid.iter().map(|c| c.samples_failed as f64).collect::<Vec<_>>())?;
         io::write_f64_2d(f, "gamma_dot_flow_mean", np, ns, &grid.iter().map(|c| c.gamma_dot_flow_mean).collect::<Vec<_>>())?;
         let pts = f.create_group("points").map_err(io::h5err("points"))?;
         let col = |g: &dyn Fn(&PointRecord) -> f64| records.iter().map(g).collect::<Vec<f64>>();
@@ -948,7 +1112,7 @@ pub fn write_summary(
         io::write_f64(&pts, "sigma_bulk_flow", &col(&|r| r.sigma_bulk_flow))?;
         Ok(())
     })?;
-    Ok((records, grid))
+    Ok(Summary { records, failed, grid })
 }
 
 #[cfg(test)]
@@ -975,8 +1139,8 @@ mod tests {
         let law = ContactLaw::default();
         let spec = PointSpec { index: 0, phi: 0.7975, sigma: 6e-4, sample: 0, seed: 3 };
         let start = start_state(256, spec.phi, spec.seed, &law, 0.05, &protocol).unwrap();
-        let stepwise = run_point_in_stretches(start.clone(), &spec, &protocol, 1).unwrap();
-        let stretched = run_point(start, &spec, &protocol).unwrap();
+        let stepwise = run_point_in_stretches(start.clone(), &spec, &protocol, 1).unwrap().finished().unwrap();
+        let stretched = run_point(start, &spec, &protocol).unwrap().finished().unwrap();
         assert!(stepwise.jammed && stepwise.steps < 40_000 && !stepwise.steps.is_multiple_of(20), "not the case meant: jammed {}, {} steps", stepwise.jammed, stepwise.steps);
         let json = |r: &PointResult| serde_json::to_string(&(PointResult { wall_s: 0.0, ..r.clone() }, &r.series)).unwrap();
         assert_eq!(json(&stretched), json(&stepwise));
