@@ -8,7 +8,7 @@
 //!   L x L box (phi counts all N disks over L^2, SPEC 7) the disks with centre y < t become the
 //!   bottom wall and those with y >= L - t the top wall, t = `thickness` d_max with the default
 //!   [`DEFAULT_WALL_THICKNESS`] = 1.5: a layer one and a half of the largest diameters deep is
-//!   about two disks thick, so it has no hole a bulk disk fits through at phi ~ 0.8 (a
+//!   about two disks thick, so a bulk disk rarely fits through at phi ~ 0.8 (a
 //!   bulk disk that still gets behind a wall stops the point, which the sweep records as
 //!   failed, [`WallSystem::check_contained`]; at the highest stresses thicker layers hold),
 //!   while keeping most of the disks in the bulk. The box becomes periodic in x only

@@ -70,17 +70,21 @@ fn bad_arguments_exit_2_with_the_argument_and_range_named() {
     assert!(err.contains("vn = -1"), "{err}");
 }
 
+/// `fricjam run` on a short stress configuration (`head`: seed, [system], the start of
+/// [stress]) into DIR/out: exit code, stdout, stderr and the output folder.
+fn run_stress(dir: &std::path::Path, head: &str) -> (i32, String, String, std::path::PathBuf) {
+    let cfg = dir.join("s.toml");
+    let text = format!("version = 1\nkind = \"stress\"\n{head}t_run = 300.0\njam_window = 50.0\nprofile_interval = 50.0\nprofile_bins = 4\n");
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.join("out");
+    let (code, stdout, err) = fricjam(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    (code, stdout, err, out)
+}
+
 #[test]
 fn run_takes_a_stress_configuration() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("s.toml");
-    std::fs::write(
-        &cfg,
-        "version = 1\nkind = \"stress\"\nseed = 2\n[system]\nn = 256\nphi = [0.79]\n[stress]\nsigma = [2e-3]\nstart_strain = 0.1\nt_run = 300.0\njam_window = 50.0\nprofile_interval = 50.0\nprofile_bins = 4\n",
-    )
-    .unwrap();
-    let out = dir.path().join("out");
-    let (code, stdout, err) = fricjam(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let (code, stdout, err, out) = run_stress(dir.path(), "seed = 2\n[system]\nn = 256\nphi = [0.79]\n[stress]\nsigma = [2e-3]\nstart_strain = 0.1\n");
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("phi,sigma,samples_done"), "{stdout}");
     assert!(out.join("config.toml").exists() && out.join("summary.csv").exists());
@@ -103,14 +107,10 @@ fn run_takes_a_stress_configuration() {
 fn a_sweep_with_a_failed_point_says_so_and_exits_1() {
     // walls one d_max thick under sigma = 5e-2: a bulk disk gets behind a wall (tests/stress.rs)
     let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("s.toml");
-    std::fs::write(
-        &cfg,
-        "version = 1\nkind = \"stress\"\nseed = 5\n[system]\nn = 128\nphi = [0.7975]\n[stress]\nsigma = [5e-2]\nwall_thickness = 1.0\nstart_rate = 1e-3\nstart_strain = 0.05\nt_run = 300.0\njam_window = 50.0\nprofile_interval = 50.0\nprofile_bins = 4\n",
-    )
-    .unwrap();
-    let out = dir.path().join("out");
-    let (code, _, err) = fricjam(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let (code, _, err, out) = run_stress(
+        dir.path(),
+        "seed = 5\n[system]\nn = 128\nphi = [0.7975]\n[stress]\nsigma = [5e-2]\nwall_thickness = 1.0\nstart_rate = 1e-3\nstart_strain = 0.05\n",
+    );
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("escaped behind a wall") && err.contains("1 of the 1 points"), "{err}");
     assert!(out.join("summary_failed.csv").exists() && out.join("points/phi_0.7975_sigma_5.000e-2_s0.failed.h5").exists());

@@ -54,8 +54,9 @@ pub struct StressProtocol {
     pub sigma: Vec<f64>,
     /// Initial configurations per (phi, sigma) point (tau_jam is averaged over them).
     pub samples: usize,
-    /// Wall layer thickness in units of d_max. Default 1.5: about two disks thick, no holes
-    /// at phi ~ 0.8, most disks left in the bulk (see `crate::walls`).
+    /// Wall layer thickness in units of d_max. Default 1.5: about two disks thick, most disks
+    /// left in the bulk (see `crate::walls`). At N = 8000, phi = 0.7975 a bulk disk got
+    /// through it at sigma = 4.6e-3 and 1e-2; the paper presets use 2.5, which held there.
     pub wall_thickness: f64,
     /// Lees-Edwards rate of the start state: the largest rate of the inertial branch. Default
     /// 1e-4: at phi = 0.7975, N = 1024 the strain-controlled stress is 3.2e-4 (z = 2.4,
@@ -811,13 +812,19 @@ pub struct PointRecord {
     pub t_end: f64,
 }
 
-/// Read a point file: its key and its record.
-pub fn read_point(path: &Path, spec: &PointSpec) -> Result<(String, PointRecord)> {
+/// A point's file (finished or failed), its point key and the point's group.
+fn open_point(path: &Path, spec: &PointSpec) -> Result<(hdf5::File, String, hdf5::Group)> {
     let f = hdf5::File::open(path).map_err(|e| Error::data(path.display(), format!("cannot open: {e}")))?;
     let key = io::read_attr_str(&f, "point_key", path)?;
     let g = f
         .group(&spec.group_name())
         .map_err(|e| Error::data(path.display(), format!("group {}: {e}", spec.group_name())))?;
+    Ok((f, key, g))
+}
+
+/// Read a point file: its key and its record.
+pub fn read_point(path: &Path, spec: &PointSpec) -> Result<(String, PointRecord)> {
+    let (_file, key, g) = open_point(path, spec)?;
     let mut v = [0.0; 8];
     for (slot, name) in v.iter_mut().zip(POINT_ATTRS) {
         *slot = io::read_attr_f64(&g, name, path)?;
@@ -863,11 +870,7 @@ pub struct FailedRecord {
 
 /// Read a failure file: its key and its record.
 pub fn read_failure(path: &Path, spec: &PointSpec) -> Result<(String, FailedRecord)> {
-    let f = hdf5::File::open(path).map_err(|e| Error::data(path.display(), format!("cannot open: {e}")))?;
-    let key = io::read_attr_str(&f, "point_key", path)?;
-    let g = f
-        .group(&spec.group_name())
-        .map_err(|e| Error::data(path.display(), format!("group {}: {e}", spec.group_name())))?;
+    let (_file, key, g) = open_point(path, spec)?;
     Ok((
         key,
         FailedRecord {
@@ -884,10 +887,7 @@ pub fn read_failure(path: &Path, spec: &PointSpec) -> Result<(String, FailedReco
 
 /// Read the recorded (t, gamma_dot) series of a point file.
 pub fn read_time_series(path: &Path, spec: &PointSpec) -> Result<(Vec<f64>, Vec<f64>)> {
-    let f = hdf5::File::open(path).map_err(|e| Error::data(path.display(), format!("cannot open: {e}")))?;
-    let g = f
-        .group(&spec.group_name())
-        .map_err(|e| Error::data(path.display(), format!("group {}: {e}", spec.group_name())))?;
+    let (_file, _, g) = open_point(path, spec)?;
     Ok((io::read_f64(&g, "t", path)?, io::read_f64(&g, "gamma_dot", path)?))
 }
 
