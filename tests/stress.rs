@@ -383,6 +383,11 @@ fn small_run_summary_snapshot() {
     for a in ["seed", "config", "git_revision", "point_key"] {
         assert!(f.attr(a).is_ok(), "attribute {a} missing");
     }
+    let g = f.group("phi_0.7975_sigma_1.000e-4_s0").unwrap();
+    for a in ["tau_jam", "gamma_dot_flow", "gamma_dot_flow_drift", "gamma_dot_flow_steady"] {
+        assert!(g.attr(a).is_ok(), "point attribute {a} missing");
+    }
+    assert!(r.records.iter().all(|p| p.gamma_dot_flow_steady.is_some()));
     assert!(dir.path().join("summary.csv").exists() && dir.path().join("summary.h5").exists());
 }
 

@@ -382,6 +382,10 @@ pub struct PointResult {
     /// when the flowing part has fewer than 2 samples).
     pub gamma_dot_flow: f64,
     pub gamma_dot_flow_sem: f64,
+    /// How far gamma_dot moved over the flowing part, and whether that is within its error
+    /// ([`flow_drift`]): a flow that still speeds up or slows down has no single flow rate.
+    pub gamma_dot_flow_drift: f64,
+    pub gamma_dot_flow_steady: bool,
     /// Bulk stress over the flowing part.
     pub sigma_bulk_flow: f64,
     pub sigma_bulk_flow_sem: f64,
@@ -621,22 +625,11 @@ fn run_point_in_stretches(start: Simulation, spec: &PointSpec, protocol: &Stress
     let lo = protocol.flow_skip_fraction * t_flow;
     let sel: Vec<usize> = (0..s.t.len()).filter(|&i| s.t[i] >= lo && s.t[i] < t_flow).collect();
     let pick = |v: &[f64]| sel.iter().map(|&i| v[i]).collect::<Vec<f64>>();
-    let me = |v: &[f64]| {
-        if v.len() < 2 {
-            (f64::NAN, f64::NAN)
-        } else if v.len() < 2 * crate::protocol::shear::BLOCKS {
-            let m = v.iter().sum::<f64>() / v.len() as f64;
-            let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64;
-            (m, (var / v.len() as f64).sqrt())
-        } else {
-            let e = stats::mean_error(v, crate::protocol::shear::BLOCKS);
-            (e.mean, e.sem)
-        }
-    };
-    let (g, gs) = me(&pick(&s.gamma_dot));
-    let (sb, sbs) = me(&pick(&s.sigma_bulk));
-    let (p, _) = me(&pick(&s.pressure));
-    let (z, _) = me(&pick(&s.z));
+    let (g, gs) = mean_sem(&pick(&s.gamma_dot));
+    let (sb, sbs) = mean_sem(&pick(&s.sigma_bulk));
+    let (p, _) = mean_sem(&pick(&s.pressure));
+    let (z, _) = mean_sem(&pick(&s.z));
+    let (drift, steady) = flow_drift(&pick(&s.gamma_dot));
     Ok(PointOutcome::Finished(PointResult {
         spec: spec.clone(),
         geometry: ws.geometry.clone(),
@@ -646,6 +639,8 @@ fn run_point_in_stretches(start: Simulation, spec: &PointSpec, protocol: &Stress
         steps: ws.sim.step,
         gamma_dot_flow: g,
         gamma_dot_flow_sem: gs,
+        gamma_dot_flow_drift: drift,
+        gamma_dot_flow_steady: steady,
         sigma_bulk_flow: sb,
         sigma_bulk_flow_sem: sbs,
         pressure_flow: p,
@@ -653,6 +648,36 @@ fn run_point_in_stretches(start: Simulation, spec: &PointSpec, protocol: &Stress
         wall_s: t0.elapsed().as_secs_f64(),
         series: s,
     }))
+}
+
+/// Mean and standard error of a series: block errors ([`stats::mean_error`], 20 blocks) from
+/// 40 samples on, the naive error below that, NaN for fewer than 2 samples.
+fn mean_sem(v: &[f64]) -> (f64, f64) {
+    if v.len() < 2 {
+        (f64::NAN, f64::NAN)
+    } else if v.len() < 2 * crate::protocol::shear::BLOCKS {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64;
+        (m, (var / v.len() as f64).sqrt())
+    } else {
+        let e = stats::mean_error(v, crate::protocol::shear::BLOCKS);
+        (e.mean, e.sem)
+    }
+}
+
+/// Whether a flowing part is steady: its drift (mean of the second half less mean of the first,
+/// over the mean) and whether that difference is within 3 of its standard errors (each half's,
+/// [`mean_sem`], combined): a steady series fails that about 0.3 % of the time. NaN and false
+/// for fewer than 4 samples or a zero mean.
+pub fn flow_drift(v: &[f64]) -> (f64, bool) {
+    if v.len() < 4 {
+        return (f64::NAN, false);
+    }
+    let (first, second) = v.split_at(v.len() / 2);
+    let ((m1, e1), (m2, e2)) = (mean_sem(first), mean_sem(second));
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    let drift = (m2 - m1) / mean.abs();
+    (drift, drift.is_finite() && (m2 - m1).abs() <= 3.0 * e1.hypot(e2))
 }
 
 fn failed(ws: &WallSystem, spec: &PointSpec, e: Error, t0: Instant, series: Series) -> PointOutcome {
@@ -729,6 +754,8 @@ fn write_point(path: &Path, r: &PointResult, key: &str, master_seed: u64, config
             io::write_attr_f64(&g, name, v)?;
         }
         io::write_attr_f64(&g, "wall_s", r.wall_s)?;
+        io::write_attr_f64(&g, "gamma_dot_flow_drift", r.gamma_dot_flow_drift)?;
+        io::write_attr_u64(&g, "gamma_dot_flow_steady", r.gamma_dot_flow_steady as u64)?;
         write_geometry_and_series(&g, &r.geometry, &r.series)
     })
 }
@@ -805,6 +832,10 @@ pub struct PointRecord {
     pub tau_jam: f64,
     pub gamma_dot_flow: f64,
     pub gamma_dot_flow_sem: f64,
+    /// [`PointResult::gamma_dot_flow_drift`] and `_steady`; NaN and None in files written
+    /// before they were recorded.
+    pub gamma_dot_flow_drift: f64,
+    pub gamma_dot_flow_steady: Option<bool>,
     pub sigma_bulk_flow: f64,
     pub sigma_bulk_flow_sem: f64,
     pub pressure_flow: f64,
@@ -834,6 +865,15 @@ pub fn read_point(path: &Path, spec: &PointSpec) -> Result<(String, PointRecord)
         .and_then(|a| a.read_scalar::<u64>())
         .map_err(|e| Error::data(path.display(), format!("attribute jammed: {e}")))?
         != 0;
+    // absent from the files of earlier versions, which a resumed sweep still reads
+    let drift = match g.attr("gamma_dot_flow_drift") {
+        Ok(_) => io::read_attr_f64(&g, "gamma_dot_flow_drift", path)?,
+        Err(_) => f64::NAN,
+    };
+    let steady = match g.attr("gamma_dot_flow_steady") {
+        Ok(a) => Some(a.read_scalar::<u64>().map_err(|e| Error::data(path.display(), format!("attribute gamma_dot_flow_steady: {e}")))? != 0),
+        Err(_) => None,
+    };
     Ok((
         key,
         PointRecord {
@@ -846,6 +886,8 @@ pub fn read_point(path: &Path, spec: &PointSpec) -> Result<(String, PointRecord)
             tau_jam: v[0],
             gamma_dot_flow: v[1],
             gamma_dot_flow_sem: v[2],
+            gamma_dot_flow_drift: drift,
+            gamma_dot_flow_steady: steady,
             sigma_bulk_flow: v[3],
             sigma_bulk_flow_sem: v[4],
             pressure_flow: v[5],
@@ -1068,12 +1110,13 @@ pub fn write_summary(
             });
         }
     }
-    let mut csv = String::from("point,phi,sigma,sample,seed,jammed,tau_jam,gamma_dot_flow,gamma_dot_flow_sem,sigma_bulk_flow,sigma_bulk_flow_sem,pressure_flow,z_flow,t_end\n");
+    let mut csv = String::from("point,phi,sigma,sample,seed,jammed,tau_jam,gamma_dot_flow,gamma_dot_flow_sem,sigma_bulk_flow,sigma_bulk_flow_sem,pressure_flow,z_flow,t_end,gamma_dot_flow_drift,gamma_dot_flow_steady\n");
     for r in &records {
+        let steady = r.gamma_dot_flow_steady.map(|b| (b as u8).to_string()).unwrap_or_default();
         csv += &format!(
-            "{},{},{:e},{},{},{},{},{:e},{:e},{:e},{:e},{:e},{},{}\n",
+            "{},{},{:e},{},{},{},{},{:e},{:e},{:e},{:e},{:e},{},{},{:e},{}\n",
             r.index, r.phi, r.sigma, r.sample, r.seed, r.jammed as u8, r.tau_jam, r.gamma_dot_flow, r.gamma_dot_flow_sem,
-            r.sigma_bulk_flow, r.sigma_bulk_flow_sem, r.pressure_flow, r.z_flow, r.t_end
+            r.sigma_bulk_flow, r.sigma_bulk_flow_sem, r.pressure_flow, r.z_flow, r.t_end, r.gamma_dot_flow_drift, steady
         );
     }
     io::write_atomically_by(&out.join("summary.csv"), csv.as_bytes(), io::Writers::Shards)?;
@@ -1109,6 +1152,9 @@ pub fn write_summary(
         io::write_f64(&pts, "jammed", &col(&|r| r.jammed as u8 as f64))?;
         io::write_f64(&pts, "gamma_dot_flow", &col(&|r| r.gamma_dot_flow))?;
         io::write_f64(&pts, "gamma_dot_flow_sem", &col(&|r| r.gamma_dot_flow_sem))?;
+        io::write_f64(&pts, "gamma_dot_flow_drift", &col(&|r| r.gamma_dot_flow_drift))?;
+        // 1 steady, 0 not, NaN not recorded (files of earlier versions)
+        io::write_f64(&pts, "gamma_dot_flow_steady", &col(&|r| r.gamma_dot_flow_steady.map_or(f64::NAN, |b| b as u8 as f64)))?;
         io::write_f64(&pts, "sigma_bulk_flow", &col(&|r| r.sigma_bulk_flow))?;
         Ok(())
     })?;
@@ -1118,6 +1164,28 @@ pub fn write_summary(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn flow_drift_tells_a_steady_flow_from_one_that_speeds_up() {
+        // a fixed pseudo-random noise of amplitude 0.05 on 400 samples
+        let mut x = 12345u64;
+        let noise: Vec<f64> = (0..400)
+            .map(|_| {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.1
+            })
+            .collect();
+        let steady: Vec<f64> = noise.iter().map(|e| 1.0 + e).collect();
+        let (d, ok) = flow_drift(&steady);
+        assert!(ok && d.abs() < 0.02, "steady: drift {d}");
+        // a ramp from 1 to 1.2 under the same noise: the halves' means differ by 0.1, the mean is 1.1
+        let ramp: Vec<f64> = noise.iter().enumerate().map(|(i, e)| 1.0 + 0.2 * i as f64 / 400.0 + e).collect();
+        let (d, ok) = flow_drift(&ramp);
+        // 0.01: the noise's share of the halves' means (about 0.05 / sqrt(200 / 3))
+        assert!(!ok && (d - 0.1 / 1.1).abs() < 0.01, "ramp: drift {d}");
+        let (d, ok) = flow_drift(&[1.0, 2.0, 3.0]);
+        assert!(d.is_nan() && !ok);
+    }
 
     #[test]
     fn stretches_of_the_engine_stop_where_a_step_by_step_run_stops() {
