@@ -1,5 +1,5 @@
 //! The `fricjam` command line. Each subcommand lives in its own file; errors print one line
-//! naming the argument and its allowed range, and exit with code 2.
+//! naming the argument and its allowed range, and exit with code 2 (1 for a sweep whose points failed).
 
 use clap::{Parser, Subcommand};
 
@@ -72,13 +72,10 @@ fn dispatch(command: Command) -> i32 {
     };
     match result {
         Ok(()) => 0,
-        Err(e @ crate::Error::PointsFailed { .. }) => {
-            eprintln!("error: {e}");
-            1
-        }
         Err(e) => {
             eprintln!("error: {e}");
-            2
+            // 1: the input was fine, but points of a sweep failed (their files say why)
+            if matches!(e, crate::Error::PointsFailed { .. }) { 1 } else { 2 }
         }
     }
 }

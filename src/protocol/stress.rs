@@ -625,11 +625,12 @@ fn run_point_in_stretches(start: Simulation, spec: &PointSpec, protocol: &Stress
     let lo = protocol.flow_skip_fraction * t_flow;
     let sel: Vec<usize> = (0..s.t.len()).filter(|&i| s.t[i] >= lo && s.t[i] < t_flow).collect();
     let pick = |v: &[f64]| sel.iter().map(|&i| v[i]).collect::<Vec<f64>>();
-    let (g, gs) = mean_sem(&pick(&s.gamma_dot));
+    let flowing_rate = pick(&s.gamma_dot);
+    let (g, gs) = mean_sem(&flowing_rate);
+    let (drift, steady) = flow_drift(&flowing_rate);
     let (sb, sbs) = mean_sem(&pick(&s.sigma_bulk));
     let (p, _) = mean_sem(&pick(&s.pressure));
     let (z, _) = mean_sem(&pick(&s.z));
-    let (drift, steady) = flow_drift(&pick(&s.gamma_dot));
     Ok(PointOutcome::Finished(PointResult {
         spec: spec.clone(),
         geometry: ws.geometry.clone(),
