@@ -23,9 +23,9 @@ pub enum Error {
     /// A data file (scene, fixture, HDF5 run file, checkpoint) that cannot be used.
     #[error("{path}: {message}")]
     Data { path: String, message: String },
-    /// A sweep ran, but some of the points in its output failed (exit code 1, not 2: the
+    /// A sweep ran, but some of the points it was given failed (exit code 1, not 2: the
     /// input was fine and the finished points are written).
-    #[error("{failed} of the {total} points in {out} failed (listed above and in summary_failed.csv); a rerun skips them: remove a point's .failed.h5 file to run it again, or use thicker walls (stress.wall_thickness) or a smaller dt in a new output folder")]
+    #[error("{failed} point(s) of this run failed ({total} in the sweep in {out}; each is listed above and in summary_failed.csv); a rerun skips them: remove a point's .failed.h5 file to run it again, or use thicker walls (stress.wall_thickness) or a smaller dt in a new output folder")]
     PointsFailed { failed: usize, total: usize, out: String },
     #[error("{0}")]
     Other(String),

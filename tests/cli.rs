@@ -112,7 +112,7 @@ fn a_sweep_with_a_failed_point_says_so_and_exits_1() {
         "seed = 5\n[system]\nn = 128\nphi = [0.7975]\n[stress]\nsigma = [5e-2]\nwall_thickness = 1.0\nstart_rate = 1e-3\nstart_strain = 0.05\n",
     );
     assert_eq!(code, 1, "{err}");
-    assert!(err.contains("escaped behind a wall") && err.contains("1 of the 1 points"), "{err}");
+    assert!(err.contains("escaped behind a wall") && err.contains("1 point(s) of this run failed (1 in the sweep"), "{err}");
     assert!(out.join("summary_failed.csv").exists() && out.join("points/phi_0.7975_sigma_5.000e-2_s0.failed.h5").exists());
     // a rerun does not run it again, and says so again
     let (code, _, err) = fricjam(&["run", "--resume", out.to_str().unwrap()]);
@@ -122,6 +122,35 @@ fn a_sweep_with_a_failed_point_says_so_and_exits_1() {
     let (code, _, err) = fricjam(&["plot", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("failed: point 0"), "{err}");
+}
+
+#[test]
+fn stress_list_shows_each_points_state_and_a_shard_answers_for_its_own() {
+    // point 1 fails as in the test above (sigma = 5e-2 on walls one d_max thick); point 0 flows
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("s.toml");
+    std::fs::write(
+        &cfg,
+        "seed = 5\n[system]\nn = 128\nphi = [0.7975]\n[stress]\nsigma = [1e-4, 5e-2]\nwall_thickness = 1.0\nstart_rate = 1e-3\nstart_strain = 0.05\nt_run = 300.0\njam_window = 50.0\nprofile_interval = 50.0\nprofile_bins = 4\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let stress = |extra: &[&str]| {
+        let mut args = vec!["stress", cfg.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-plots"];
+        args.extend_from_slice(extra);
+        fricjam(&args)
+    };
+    let (code, listed, err) = stress(&["--list"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(listed.lines().map(|l| l.split_whitespace().last().unwrap()).collect::<Vec<_>>(), vec!["to-run", "to-run"], "{listed}");
+    let (code, _, err) = stress(&["--point", "1"]);
+    assert_eq!(code, 1, "{err}");
+    // point 0's run succeeds: the failure belongs to the other point
+    let (code, _, err) = stress(&["--point", "0"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("failed: point 1"), "{err}");
+    let (_, listed, _) = stress(&["--list"]);
+    assert_eq!(listed.lines().map(|l| l.split_whitespace().last().unwrap()).collect::<Vec<_>>(), vec!["finished", "failed"], "{listed}");
 }
 
 #[test]

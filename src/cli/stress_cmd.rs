@@ -117,7 +117,8 @@ pub struct StressArgs {
     /// Skip the figures.
     #[arg(long)]
     pub no_plots: bool,
-    /// Print the point list and exit.
+    /// Print the point list, with what OUT holds for each (finished, failed, to-run,
+    /// other-configuration), and exit.
     #[arg(long)]
     pub list: bool,
 }
@@ -163,8 +164,9 @@ pub fn load(a: &StressArgs) -> Result<StressConfig> {
 pub fn run(a: StressArgs) -> Result<()> {
     let cfg = load(&a)?;
     if a.list {
-        for s in stress::points(&cfg.system.phi, &cfg.stress, cfg.seed) {
-            println!("{:4}  {}", s.index, s.file_name());
+        // what OUT/points holds for each point, so shards can be followed from anywhere
+        for (s, state) in stress::point_states(cfg.system.n, &cfg.system.phi, &cfg.contact, cfg.dt, cfg.seed, &cfg.stress, &a.out)? {
+            println!("{:4}  {}  {}", s.index, s.file_name(), state.word());
         }
         return Ok(());
     }
@@ -238,12 +240,13 @@ pub fn execute_with_model(
     for f in &failed {
         eprintln!("failed: point {} (phi {}, sigma {:e}, sample {}) at t = {:.2}: {}", f.index, f.phi, f.sigma, f.sample, f.t_end, f.message);
     }
-    if summary_only {
-        // the summary and figures are what was asked for; the sweep that failed said so
+    // the summary and figures are what --summary-only asks for; a shard answers for its own points
+    let total = stress::points(&cfg.system.phi, p, cfg.seed).len();
+    let mine = failed.iter().filter(|f| selection.contains(f.index, total)).count();
+    if summary_only || mine == 0 {
         return Ok(());
     }
-    let total = stress::points(&cfg.system.phi, p, cfg.seed).len();
-    Err(Error::PointsFailed { failed: failed.len(), total, out: out.display().to_string() })
+    Err(Error::PointsFailed { failed: mine, total, out: out.display().to_string() })
 }
 
 /// Fig. 3 per phi (sample 0, all sigma), Fig. 4 (if the grid allows), Fig. 6.

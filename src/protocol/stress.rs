@@ -965,6 +965,63 @@ pub fn points_dir(out: &Path) -> PathBuf {
     out.join("points")
 }
 
+/// What the output holds for a point.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PointState {
+    Finished(PointRecord),
+    Failed(FailedRecord),
+    /// A file of this point made with a different configuration (never reused).
+    OtherConfiguration(PathBuf),
+    ToRun,
+}
+
+impl PointState {
+    /// One word for `fricjam stress --list`.
+    pub fn word(&self) -> &'static str {
+        match self {
+            PointState::Finished(_) => "finished",
+            PointState::Failed(_) => "failed",
+            PointState::OtherConfiguration(_) => "other-configuration",
+            PointState::ToRun => "to-run",
+        }
+    }
+}
+
+/// The point's file (finished, else failed) in `dir`, read if it was made with `key`.
+fn point_state(dir: &Path, spec: &PointSpec, key: &str) -> Result<PointState> {
+    let path = dir.join(spec.file_name());
+    if path.exists() {
+        let (old, r) = read_point(&path, spec)?;
+        return Ok(if old == key { PointState::Finished(r) } else { PointState::OtherConfiguration(path) });
+    }
+    let path = dir.join(spec.failure_file_name());
+    if path.exists() {
+        let (old, f) = read_failure(&path, spec)?;
+        return Ok(if old == key { PointState::Failed(f) } else { PointState::OtherConfiguration(path) });
+    }
+    Ok(PointState::ToRun)
+}
+
+/// Every point of the configured grid with what OUT/points holds for it.
+pub fn point_states(
+    n: usize,
+    phis: &[f64],
+    law: &ContactLaw,
+    dt: f64,
+    seed: u64,
+    protocol: &StressProtocol,
+    out: &Path,
+) -> Result<Vec<(PointSpec, PointState)>> {
+    let dir = points_dir(out);
+    points(phis, protocol, seed)
+        .into_iter()
+        .map(|spec| {
+            let state = point_state(&dir, &spec, &point_key(n, &spec, law, dt, protocol))?;
+            Ok((spec, state))
+        })
+        .collect()
+}
+
 /// Run (or resume) a stress-controlled sweep over phi x sigma x sample; write each point to
 /// OUT/points/ and the summary to OUT/summary.csv, OUT/summary_grid.csv, OUT/summary.h5.
 #[allow(clippy::too_many_arguments)]
@@ -987,33 +1044,23 @@ pub fn run_sweep(
     std::fs::create_dir_all(&dir).map_err(|e| Error::data(dir.display(), format!("cannot create: {e}")))?;
     let (mut computed, mut skipped) = (Vec::new(), Vec::new());
     let mut cached: Option<((u64, u64), Simulation)> = None;
-    let different = |path: &Path| {
-        Error::data(
-            path.display(),
-            "was written with a different configuration for this point; use a new output folder or remove the file",
-        )
-    };
     for spec in all.iter().filter(|p| selection.contains(p.index, all.len())) {
-        let path = dir.join(spec.file_name());
-        let failure_path = dir.join(spec.failure_file_name());
         let key = point_key(n, spec, law, dt, protocol);
-        if path.exists() {
-            let (old, _) = read_point(&path, spec)?;
-            if old != key {
-                return Err(different(&path));
+        match point_state(&dir, spec, &key)? {
+            // a failed point would fail again: the run is deterministic
+            PointState::Finished(_) | PointState::Failed(_) => {
+                skipped.push(spec.index);
+                continue;
             }
-            skipped.push(spec.index);
-            continue;
-        }
-        // the run is deterministic: a failed point would fail again
-        if failure_path.exists() {
-            let (old, _) = read_failure(&failure_path, spec)?;
-            if old != key {
-                return Err(different(&failure_path));
+            PointState::OtherConfiguration(path) => {
+                return Err(Error::data(
+                    path.display(),
+                    "was written with a different configuration for this point; use a new output folder or remove the file",
+                ))
             }
-            skipped.push(spec.index);
-            continue;
+            PointState::ToRun => {}
         }
+        let (path, failure_path) = (dir.join(spec.file_name()), dir.join(spec.failure_file_name()));
         let start_key = (spec.phi.to_bits(), spec.seed);
         let start = match &cached {
             Some((k, s)) if *k == start_key => s.clone(),
@@ -1064,24 +1111,12 @@ pub fn write_summary(
     out: &Path,
     config_toml: &str,
 ) -> Result<Summary> {
-    let dir = points_dir(out);
     let (mut records, mut failed) = (Vec::new(), Vec::new());
-    for spec in points(phis, protocol, seed) {
-        let key = point_key(n, &spec, law, dt, protocol);
-        let path = dir.join(spec.file_name());
-        if path.exists() {
-            let (old, rec) = read_point(&path, &spec)?;
-            if old == key {
-                records.push(rec);
-            }
-            continue;
-        }
-        let path = dir.join(spec.failure_file_name());
-        if path.exists() {
-            let (old, rec) = read_failure(&path, &spec)?;
-            if old == key {
-                failed.push(rec);
-            }
+    for (_, state) in point_states(n, phis, law, dt, seed, protocol, out)? {
+        match state {
+            PointState::Finished(r) => records.push(r),
+            PointState::Failed(f) => failed.push(f),
+            PointState::OtherConfiguration(_) | PointState::ToRun => {}
         }
     }
     let mut grid = Vec::new();
