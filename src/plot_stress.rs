@@ -302,14 +302,16 @@ pub fn tau_map(
     })
 }
 
-/// One flow curve of Fig. 6: (sigma, time-averaged gamma_dot, its standard error) per point.
+/// One flow curve of Fig. 6: per point (sigma, time-averaged gamma_dot, its standard error,
+/// whether the flow was steady; `protocol::stress::flow_drift`).
 pub struct FlowCurve {
     pub label: String,
-    pub points: Vec<(f64, f64, f64)>,
+    pub points: Vec<(f64, f64, f64, bool)>,
 }
 
 /// Fig. 6: sigma against the time-averaged gamma_dot of the flowing part (log-log), with
-/// horizontal error bars; `reference` adds strain-controlled (gamma_dot, sigma) points.
+/// horizontal error bars, open circles where the flow was not steady; `reference` adds
+/// strain-controlled (gamma_dot, sigma) points.
 pub fn flow_curve(stem: &Path, curves: &[FlowCurve], reference: Option<(&str, &[(f64, f64)])>) -> Result<()> {
     let gd = curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)).chain(reference.iter().flat_map(|r| r.1.iter().map(|p| p.0)));
     let sg = curves.iter().flat_map(|c| c.points.iter().map(|p| p.0)).chain(reference.iter().flat_map(|r| r.1.iter().map(|p| p.1)));
@@ -344,18 +346,27 @@ pub fn flow_curve(stem: &Path, curves: &[FlowCurve], reference: Option<(&str, &[
         }
         for (k, c) in curves.iter().enumerate() {
             let col = crate::plot::palette(k);
-            let pts: Vec<(f64, f64, f64)> = c.points.iter().filter(|p| ok(p.0) && ok(p.1)).cloned().collect();
+            let pts: Vec<(f64, f64, f64, bool)> = c.points.iter().filter(|p| ok(p.0) && ok(p.1)).cloned().collect();
             chart
-                .draw_series(pts.iter().map(|&(s, g, e)| {
+                .draw_series(pts.iter().map(|&(s, g, e, _)| {
                     let e = if e.is_finite() { e.min(0.9 * g) } else { 0.0 };
                     PathElement::new(vec![(g - e, s), (g + e, s)], col.stroke_width(2))
                 }))
                 .map_err(perr(stem))?;
             chart
-                .draw_series(pts.iter().map(|&(s, g, _)| Circle::new((g, s), 5, col.filled())))
+                .draw_series(pts.iter().map(|&(s, g, _, steady)| {
+                    Circle::new((g, s), 5, if steady { col.filled() } else { col.stroke_width(2) })
+                }))
                 .map_err(perr(stem))?
                 .label(c.label.clone())
                 .legend(move |(x, y)| Circle::new((x + 10, y), 5, col.filled()));
+        }
+        if curves.iter().any(|c| c.points.iter().any(|p| !p.3)) {
+            chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                .map_err(perr(stem))?
+                .label("open: gamma_dot not steady")
+                .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2)));
         }
         chart
             .configure_series_labels()

@@ -318,7 +318,8 @@ pub fn figures(
             points: records
                 .iter()
                 .filter(|r| r.phi == phi)
-                .map(|r| (r.sigma, r.gamma_dot_flow, r.gamma_dot_flow_sem))
+                // files of earlier versions did not record it: drawn as before
+                .map(|r| (r.sigma, r.gamma_dot_flow, r.gamma_dot_flow_sem, r.gamma_dot_flow_steady.unwrap_or(true)))
                 .collect(),
         })
         .collect();
