@@ -122,6 +122,17 @@ fn a_sweep_with_a_failed_point_says_so_and_exits_1() {
     let (code, _, err) = fricjam(&["plot", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("failed: point 0"), "{err}");
+    // `fricjam stress` reads the run directory's own configuration (the `run` format) too
+    let written = out.join("config.toml");
+    let (code, listed, err) = fricjam(&["stress", written.to_str().unwrap(), "--out", out.to_str().unwrap(), "--list"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(listed.trim().ends_with("failed"), "{listed}");
+    // but not a strain-controlled one
+    let strain = dir.path().join("strain.toml");
+    std::fs::write(&strain, fricjam(&["preset", "show", "quick"]).1).unwrap();
+    let (code, _, err) = fricjam(&["stress", strain.to_str().unwrap(), "--out", out.to_str().unwrap(), "--list"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not a stress-controlled configuration") && err.contains("fricjam run"), "{err}");
 }
 
 #[test]

@@ -97,7 +97,8 @@ impl StressConfig {
 
 #[derive(Args, Debug)]
 pub struct StressArgs {
-    /// TOML config (system, seed, [stress]); or use --preset.
+    /// TOML config (system, seed, [stress]), or a `fricjam run` configuration of kind "stress"
+    /// (such as a run directory's config.toml); or use --preset.
     pub config: Option<PathBuf>,
     /// A built-in preset: paper-fig3, paper-fig4, quick-stress.
     #[arg(long)]
@@ -149,7 +150,17 @@ pub fn load(a: &StressArgs) -> Result<StressConfig> {
                 let hint = if PRESET_NAMES.contains(&name.as_ref()) { format!(" (for the preset, `--preset {name}`)") } else { String::new() };
                 Error::data(p.display(), format!("cannot read: {e}{hint}"))
             })?;
-            StressConfig::parse(&text, &p.display().to_string())
+            let origin = p.display().to_string();
+            // the `fricjam run` format (what every run directory's config.toml holds) is read too
+            let run_format = text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("version") || t.contains_key("kind"));
+            if !run_format {
+                return StressConfig::parse(&text, &origin);
+            }
+            let cfg = crate::config::RunConfig::from_toml(&text, &origin)?;
+            if cfg.kind != crate::config::RunKind::Stress {
+                return Err(Error::data(origin, "is not a stress-controlled configuration (kind = \"stress\"): run it with `fricjam run`"));
+            }
+            from_run_config(&cfg)
         }
         (None, Some(name)) => {
             if !PRESET_NAMES.contains(&name.as_str()) {
