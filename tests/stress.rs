@@ -367,9 +367,15 @@ fn summary_text(r: &stress::SweepReport) -> String {
     s
 }
 
+/// N = 128 at phi = 0.7975, master seed 5.
+fn small_sweep(p: &StressProtocol) -> stress::Sweep<'_> {
+    static LAW: std::sync::LazyLock<ContactLaw> = std::sync::LazyLock::new(ContactLaw::default);
+    stress::Sweep { n: 128, phis: &[0.7975], law: &LAW, dt: DEFAULT_DT, seed: 5, protocol: p }
+}
+
 fn sweep(dir: &std::path::Path, sel: PointSelection) -> stress::SweepReport {
     let p = small_protocol(vec![1e-4, 3e-3], 300.0);
-    stress::run_sweep(128, &[0.7975], &law(), DEFAULT_DT, 5, &p, dir, "test = true", sel).unwrap()
+    stress::run_sweep(&small_sweep(&p), dir, "test = true", sel).unwrap()
 }
 
 #[test]
@@ -412,7 +418,7 @@ fn killed_sweep_resumes_without_recomputing() {
         jam_threshold: 2e-6,
         ..small_protocol(vec![1e-4, 3e-3], 300.0)
     };
-    let e = stress::run_sweep(128, &[0.7975], &law(), DEFAULT_DT, 5, &other, dir.path(), "", PointSelection::All).unwrap_err();
+    let e = stress::run_sweep(&small_sweep(&other), dir.path(), "", PointSelection::All).unwrap_err();
     assert!(e.to_string().contains("different configuration"), "{e}");
 }
 
@@ -428,7 +434,7 @@ fn a_failed_point_is_recorded_and_the_sweep_goes_on() {
         wall_thickness: 1.0,
         ..small_protocol(vec![1e-4, ESCAPE_SIGMA], 300.0)
     };
-    let run = |dir: &std::path::Path| stress::run_sweep(128, &[0.7975], &law(), DEFAULT_DT, 5, &p, dir, "test = true", PointSelection::All).unwrap();
+    let run = |dir: &std::path::Path| stress::run_sweep(&small_sweep(&p), dir, "test = true", PointSelection::All).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let r = run(dir.path());
     assert_eq!(r.computed, vec![0, 1]);
@@ -441,7 +447,7 @@ fn a_failed_point_is_recorded_and_the_sweep_goes_on() {
     let cell = r.grid.iter().find(|c| c.sigma == ESCAPE_SIGMA).unwrap();
     assert_eq!((cell.samples_done, cell.samples_failed), (0, 1));
     // its file carries the provenance, the message and the series up to the failure
-    let spec = stress::points(&[0.7975], &p, 5).remove(1);
+    let spec = small_sweep(&p).points().remove(1);
     let file = hdf5::File::open(dir.path().join("points").join(spec.failure_file_name())).unwrap();
     for a in ["seed", "config", "git_revision", "point_key"] {
         assert!(file.attr(a).is_ok(), "attribute {a} missing");

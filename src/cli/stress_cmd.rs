@@ -89,6 +89,10 @@ impl StressConfig {
     pub fn parse(text: &str, origin: &str) -> Result<Self> {
         toml::from_str(text).map_err(|e| Error::data(origin, format!("not a valid stress config: {e}")))
     }
+    /// The sweep this configuration describes.
+    pub fn sweep(&self) -> stress::Sweep<'_> {
+        stress::Sweep { n: self.system.n, phis: &self.system.phi, law: &self.contact, dt: self.dt, seed: self.seed, protocol: &self.stress }
+    }
     /// The resolved configuration (defaults filled in), as written into every output.
     pub fn resolved_toml(&self) -> String {
         toml::to_string(self).expect("config serialises")
@@ -176,7 +180,7 @@ pub fn run(a: StressArgs) -> Result<()> {
     let cfg = load(&a)?;
     if a.list {
         // what OUT/points holds for each point, so shards can be followed from anywhere
-        for (s, state) in stress::point_states(cfg.system.n, &cfg.system.phi, &cfg.contact, cfg.dt, cfg.seed, &cfg.stress, &a.out)? {
+        for (s, state) in cfg.sweep().point_states(&a.out)? {
             println!("{:4}  {}  {}", s.index, s.file_name(), state.word());
         }
         return Ok(());
@@ -209,19 +213,9 @@ pub fn execute_with_model(
     // every shard of the sweep writes it, perhaps at once
     crate::io::write_atomically_by(&out.join("config.toml"), to_run_config(cfg).to_toml().as_bytes(), crate::io::Writers::Shards)?;
     let summary = if summary_only {
-        stress::write_summary(cfg.system.n, &cfg.system.phi, &cfg.contact, cfg.dt, cfg.seed, p, out, &toml_text)?
+        stress::write_summary(&cfg.sweep(), out, &toml_text)?
     } else {
-        let r = stress::run_sweep(
-            cfg.system.n,
-            &cfg.system.phi,
-            &cfg.contact,
-            cfg.dt,
-            cfg.seed,
-            p,
-            out,
-            &toml_text,
-            selection,
-        )?;
+        let r = stress::run_sweep(&cfg.sweep(), out, &toml_text, selection)?;
         eprintln!(
             "{} points: {} computed, {} already done; {} finished and {} failed in the output",
             r.total_points,
@@ -252,7 +246,7 @@ pub fn execute_with_model(
         eprintln!("failed: point {} (phi {}, sigma {:e}, sample {}) at t = {:.2}: {}", f.index, f.phi, f.sigma, f.sample, f.t_end, f.message);
     }
     // the summary and figures are what --summary-only asks for; a shard answers for its own points
-    let total = stress::points(&cfg.system.phi, p, cfg.seed).len();
+    let total = cfg.sweep().points().len();
     let mine = failed.iter().filter(|f| selection.contains(f.index, total)).count();
     if summary_only || mine == 0 {
         return Ok(());
@@ -271,7 +265,7 @@ pub fn figures(
 ) -> Result<()> {
     let p = &cfg.stress;
     let dir = out.join("figures");
-    let specs = stress::points(&cfg.system.phi, p, cfg.seed);
+    let specs = cfg.sweep().points();
     for &phi in &cfg.system.phi {
         let mut series = Vec::new();
         for s in specs.iter().filter(|s| s.phi == phi && s.sample == 0) {

@@ -1002,50 +1002,56 @@ fn point_state(dir: &Path, spec: &PointSpec, key: &str) -> Result<PointState> {
     Ok(PointState::ToRun)
 }
 
-/// Every point of the configured grid with what OUT/points holds for it.
-pub fn point_states(
-    n: usize,
-    phis: &[f64],
-    law: &ContactLaw,
-    dt: f64,
-    seed: u64,
-    protocol: &StressProtocol,
-    out: &Path,
-) -> Result<Vec<(PointSpec, PointState)>> {
-    let dir = points_dir(out);
-    points(phis, protocol, seed)
-        .into_iter()
-        .map(|spec| {
-            let state = point_state(&dir, &spec, &point_key(n, &spec, law, dt, protocol))?;
-            Ok((spec, state))
-        })
-        .collect()
+/// A sweep's grid and everything its points' results depend on: N, the packing fractions,
+/// the contact law, dt, the master seed and the protocol (whose sigma list and samples span
+/// the grid).
+#[derive(Clone, Copy, Debug)]
+pub struct Sweep<'a> {
+    pub n: usize,
+    pub phis: &'a [f64],
+    pub law: &'a ContactLaw,
+    pub dt: f64,
+    pub seed: u64,
+    pub protocol: &'a StressProtocol,
+}
+
+impl Sweep<'_> {
+    /// All points, phi-major, then sample, then sigma.
+    pub fn points(&self) -> Vec<PointSpec> {
+        points(self.phis, self.protocol, self.seed)
+    }
+
+    fn key(&self, spec: &PointSpec) -> String {
+        point_key(self.n, spec, self.law, self.dt, self.protocol)
+    }
+
+    /// Every point of the grid with what OUT/points holds for it.
+    pub fn point_states(&self, out: &Path) -> Result<Vec<(PointSpec, PointState)>> {
+        let dir = points_dir(out);
+        self.points()
+            .into_iter()
+            .map(|spec| {
+                let state = point_state(&dir, &spec, &self.key(&spec))?;
+                Ok((spec, state))
+            })
+            .collect()
+    }
 }
 
 /// Run (or resume) a stress-controlled sweep over phi x sigma x sample; write each point to
 /// OUT/points/ and the summary to OUT/summary.csv, OUT/summary_grid.csv, OUT/summary.h5.
-#[allow(clippy::too_many_arguments)]
-pub fn run_sweep(
-    n: usize,
-    phis: &[f64],
-    law: &ContactLaw,
-    dt: f64,
-    seed: u64,
-    protocol: &StressProtocol,
-    out: &Path,
-    config_toml: &str,
-    selection: PointSelection,
-) -> Result<SweepReport> {
+pub fn run_sweep(sweep: &Sweep, out: &Path, config_toml: &str, selection: PointSelection) -> Result<SweepReport> {
+    let &Sweep { n, phis, law, dt, seed, protocol } = sweep;
     protocol.validate_for(n, phis)?;
     law.validate()?;
-    let all = points(phis, protocol, seed);
+    let all = sweep.points();
     selection.validate(all.len())?;
     let dir = points_dir(out);
     std::fs::create_dir_all(&dir).map_err(|e| Error::data(dir.display(), format!("cannot create: {e}")))?;
     let (mut computed, mut skipped) = (Vec::new(), Vec::new());
     let mut cached: Option<((u64, u64), Simulation)> = None;
     for spec in all.iter().filter(|p| selection.contains(p.index, all.len())) {
-        let key = point_key(n, spec, law, dt, protocol);
+        let key = sweep.key(spec);
         match point_state(&dir, spec, &key)? {
             // a failed point would fail again: the run is deterministic
             PointState::Finished(_) | PointState::Failed(_) => {
@@ -1079,7 +1085,7 @@ pub fn run_sweep(
         }
         computed.push(spec.index);
     }
-    let summary = write_summary(n, phis, law, dt, seed, protocol, out, config_toml)?;
+    let summary = write_summary(sweep, out, config_toml)?;
     Ok(SweepReport {
         total_points: all.len(),
         computed,
@@ -1099,20 +1105,11 @@ pub struct Summary {
     pub grid: Vec<GridCell>,
 }
 
-/// Collect the finished points of the configured grid and write the summary files.
-#[allow(clippy::too_many_arguments)]
-pub fn write_summary(
-    n: usize,
-    phis: &[f64],
-    law: &ContactLaw,
-    dt: f64,
-    seed: u64,
-    protocol: &StressProtocol,
-    out: &Path,
-    config_toml: &str,
-) -> Result<Summary> {
+/// Collect the finished and failed points of the grid and write the summary files.
+pub fn write_summary(sweep: &Sweep, out: &Path, config_toml: &str) -> Result<Summary> {
+    let &Sweep { phis, seed, protocol, .. } = sweep;
     let (mut records, mut failed) = (Vec::new(), Vec::new());
-    for (_, state) in point_states(n, phis, law, dt, seed, protocol, out)? {
+    for (_, state) in sweep.point_states(out)? {
         match state {
             PointState::Finished(r) => records.push(r),
             PointState::Failed(f) => failed.push(f),
