@@ -1076,13 +1076,20 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, config_toml: &str, selection: PointS
                 s
             }
         };
-        match run_point(start, spec, protocol)? {
-            PointOutcome::Finished(r) => write_point(&path, &r, &key, seed, config_toml)?,
-            PointOutcome::Failed(f) => {
-                eprintln!("point {} ({}) failed: {}", spec.index, spec.group_name(), f.message);
-                write_failure(&failure_path, &f, &key, seed, config_toml)?
+        // one line a point, so that a long sweep shows where it is
+        let done = match run_point(start, spec, protocol)? {
+            PointOutcome::Finished(r) => {
+                write_point(&path, &r, &key, seed, config_toml)?;
+                let how = if r.jammed { format!("jammed at tau_jam = {:.1}", r.tau_jam) } else { "flowed to t_run".to_string() };
+                let steady = if r.gamma_dot_flow_steady { "steady" } else { "not steady" };
+                format!("{how}, flowing part's gamma_dot {:.3e} ({steady}) ({:.0} s)", r.gamma_dot_flow, r.wall_s)
             }
-        }
+            PointOutcome::Failed(f) => {
+                write_failure(&failure_path, &f, &key, seed, config_toml)?;
+                format!("failed: {} ({:.0} s)", f.message, f.wall_s)
+            }
+        };
+        eprintln!("point {} of {} ({}): {done}", spec.index, all.len(), spec.group_name());
         computed.push(spec.index);
     }
     let summary = write_summary(sweep, out, config_toml)?;
