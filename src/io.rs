@@ -151,3 +151,9 @@ pub fn read_attr_f64(loc: &hdf5::Group, name: &str, file: &Path) -> Result<f64> 
         .and_then(|a| a.read_scalar::<f64>())
         .map_err(|e| Error::data(file.display(), format!("attribute {name}: {e}")))
 }
+
+pub fn read_attr_u64(loc: &hdf5::Group, name: &str, file: &Path) -> Result<u64> {
+    loc.attr(name)
+        .and_then(|a| a.read_scalar::<u64>())
+        .map_err(|e| Error::data(file.display(), format!("attribute {name}: {e}")))
+}

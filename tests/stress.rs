@@ -355,13 +355,13 @@ fn summary_text(r: &stress::SweepReport) -> String {
     // 4 significant digits: the run is deterministic (bitwise, any thread count), so this only
     // keeps the snapshot readable
     let mut s = String::from("point phi sigma sample jammed tau_jam gamma_dot_flow sigma_bulk_flow pressure_flow z_flow\n");
-    for p in &r.records {
+    for p in &r.summary.records {
         s += &format!(
             "{} {} {:.3e} {} {} {:.4e} {:.4e} {:.4e} {:.4e} {:.4e}\n",
             p.index, p.phi, p.sigma, p.sample, p.jammed, p.tau_jam, p.gamma_dot_flow, p.sigma_bulk_flow, p.pressure_flow, p.z_flow
         );
     }
-    for c in &r.grid {
+    for c in &r.summary.grid {
         s += &format!("grid {} {:.3e} samples {} jammed {} tau_mean {:.4e}\n", c.phi, c.sigma, c.samples_done, c.jammed, c.tau_jam_mean);
     }
     s
@@ -393,7 +393,7 @@ fn small_run_summary_snapshot() {
     for a in ["tau_jam", "gamma_dot_flow", "gamma_dot_flow_drift", "gamma_dot_flow_steady"] {
         assert!(g.attr(a).is_ok(), "point attribute {a} missing");
     }
-    assert!(r.records.iter().all(|p| p.gamma_dot_flow_steady.is_some()));
+    assert!(r.summary.records.iter().all(|p| p.gamma_dot_flow_steady.is_some()));
     assert!(dir.path().join("summary.csv").exists() && dir.path().join("summary.h5").exists());
 }
 
@@ -402,7 +402,7 @@ fn killed_sweep_resumes_without_recomputing() {
     let dir = tempfile::tempdir().unwrap();
     // a partial sweep: only point 1 (as if the sweep had been killed after it)
     let first = sweep(dir.path(), PointSelection::One(1));
-    assert_eq!((first.computed.clone(), first.records.len()), (vec![1], 1));
+    assert_eq!((first.computed.clone(), first.summary.records.len()), (vec![1], 1));
     let f1 = dir.path().join("points").join("phi_0.7975_sigma_3.000e-3_s0.h5");
     let mtime = std::fs::metadata(&f1).unwrap().modified().unwrap();
     std::thread::sleep(std::time::Duration::from_millis(20));
@@ -412,7 +412,7 @@ fn killed_sweep_resumes_without_recomputing() {
     // the resumed sweep gives exactly what an uninterrupted one gives
     let fresh_dir = tempfile::tempdir().unwrap();
     let fresh = sweep(fresh_dir.path(), PointSelection::All);
-    assert_eq!(second.records, fresh.records);
+    assert_eq!(second.summary.records, fresh.summary.records);
     // a finished point from a different configuration is never silently reused
     let other = StressProtocol {
         jam_threshold: 2e-6,
@@ -438,13 +438,13 @@ fn a_failed_point_is_recorded_and_the_sweep_goes_on() {
     let dir = tempfile::tempdir().unwrap();
     let r = run(dir.path());
     assert_eq!(r.computed, vec![0, 1]);
-    assert_eq!(r.records.iter().map(|x| x.index).collect::<Vec<_>>(), vec![0], "the flowing point is finished");
-    assert_eq!(r.failed.len(), 1, "{:?}", r.failed);
-    let f = &r.failed[0];
+    assert_eq!(r.summary.records.iter().map(|x| x.index).collect::<Vec<_>>(), vec![0], "the flowing point is finished");
+    assert_eq!(r.summary.failed.len(), 1, "{:?}", r.summary.failed);
+    let f = &r.summary.failed[0];
     assert_eq!((f.index, f.sigma), (1, ESCAPE_SIGMA));
     assert!(f.message.contains("escaped behind a wall") && f.message.contains("stress.wall_thickness"), "{}", f.message);
     assert!(f.t_end > 0.0 && f.t_end < p.t_run, "stopped at t = {}", f.t_end);
-    let cell = r.grid.iter().find(|c| c.sigma == ESCAPE_SIGMA).unwrap();
+    let cell = r.summary.grid.iter().find(|c| c.sigma == ESCAPE_SIGMA).unwrap();
     assert_eq!((cell.samples_done, cell.samples_failed), (0, 1));
     // its file carries the provenance, the message and the series up to the failure
     let spec = small_sweep(&p).points().remove(1);
@@ -461,5 +461,5 @@ fn a_failed_point_is_recorded_and_the_sweep_goes_on() {
     // a rerun skips both (the failure would repeat: the run is deterministic)
     let again = run(dir.path());
     assert_eq!((again.computed.clone(), again.skipped.clone()), (vec![], vec![0, 1]));
-    assert_eq!((again.records.clone(), again.failed.clone()), (r.records.clone(), r.failed.clone()));
+    assert_eq!((again.summary.records.clone(), again.summary.failed.clone()), (r.summary.records.clone(), r.summary.failed.clone()));
 }

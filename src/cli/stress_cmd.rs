@@ -221,10 +221,10 @@ pub fn execute_with_model(
             r.total_points,
             r.computed.len(),
             r.skipped.len(),
-            r.records.len(),
-            r.failed.len()
+            r.summary.records.len(),
+            r.summary.failed.len()
         );
-        stress::Summary { records: r.records, failed: r.failed, grid: r.grid }
+        r.summary
     };
     let stress::Summary { records, failed, grid } = summary;
     println!("phi,sigma,samples_done,samples_failed,jammed,tau_jam_mean,gamma_dot_flow_mean");

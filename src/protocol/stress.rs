@@ -861,20 +861,11 @@ pub fn read_point(path: &Path, spec: &PointSpec) -> Result<(String, PointRecord)
     for (slot, name) in v.iter_mut().zip(POINT_ATTRS) {
         *slot = io::read_attr_f64(&g, name, path)?;
     }
-    let jammed = g
-        .attr("jammed")
-        .and_then(|a| a.read_scalar::<u64>())
-        .map_err(|e| Error::data(path.display(), format!("attribute jammed: {e}")))?
-        != 0;
+    let jammed = io::read_attr_u64(&g, "jammed", path)? != 0;
     // absent from the files of earlier versions, which a resumed sweep still reads
-    let drift = match g.attr("gamma_dot_flow_drift") {
-        Ok(_) => io::read_attr_f64(&g, "gamma_dot_flow_drift", path)?,
-        Err(_) => f64::NAN,
-    };
-    let steady = match g.attr("gamma_dot_flow_steady") {
-        Ok(a) => Some(a.read_scalar::<u64>().map_err(|e| Error::data(path.display(), format!("attribute gamma_dot_flow_steady: {e}")))? != 0),
-        Err(_) => None,
-    };
+    let recorded = |name: &str| g.attr(name).is_ok();
+    let drift = if recorded("gamma_dot_flow_drift") { io::read_attr_f64(&g, "gamma_dot_flow_drift", path)? } else { f64::NAN };
+    let steady = if recorded("gamma_dot_flow_steady") { Some(io::read_attr_u64(&g, "gamma_dot_flow_steady", path)? != 0) } else { None };
     Ok((
         key,
         PointRecord {
@@ -954,10 +945,9 @@ pub struct SweepReport {
     pub total_points: usize,
     pub computed: Vec<usize>,
     pub skipped: Vec<usize>,
-    pub records: Vec<PointRecord>,
-    /// Points that stopped before their end (each has a `.failed.h5` file); a rerun skips them.
-    pub failed: Vec<FailedRecord>,
-    pub grid: Vec<GridCell>,
+    /// What the output holds after the run, failed points (each with its `.failed.h5` file,
+    /// skipped by a rerun) included.
+    pub summary: Summary,
     pub points_dir: PathBuf,
 }
 
@@ -1092,14 +1082,11 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, config_toml: &str, selection: PointS
         eprintln!("point {} of {} ({}): {done}", spec.index, all.len(), spec.group_name());
         computed.push(spec.index);
     }
-    let summary = write_summary(sweep, out, config_toml)?;
     Ok(SweepReport {
         total_points: all.len(),
         computed,
         skipped,
-        records: summary.records,
-        failed: summary.failed,
-        grid: summary.grid,
+        summary: write_summary(sweep, out, config_toml)?,
         points_dir: dir,
     })
 }
