@@ -70,12 +70,18 @@ fn bad_arguments_exit_2_with_the_argument_and_range_named() {
     assert!(err.contains("vn = -1"), "{err}");
 }
 
-/// `fricjam run` on a short stress configuration (`head`: seed, [system], the start of
-/// [stress]) into DIR/out: exit code, stdout, stderr and the output folder.
-fn run_stress(dir: &std::path::Path, head: &str) -> (i32, String, String, std::path::PathBuf) {
+/// DIR/s.toml: a short stress configuration in the `run` format (`head`: seed, [system], the
+/// start of [stress]), which `fricjam run` and `fricjam stress` both read.
+fn stress_config(dir: &std::path::Path, head: &str) -> std::path::PathBuf {
     let cfg = dir.join("s.toml");
     let text = format!("version = 1\nkind = \"stress\"\n{head}t_run = 300.0\njam_window = 50.0\nprofile_interval = 50.0\nprofile_bins = 4\n");
     std::fs::write(&cfg, text).unwrap();
+    cfg
+}
+
+/// `fricjam run` on [`stress_config`] into DIR/out: exit code, stdout, stderr and the output folder.
+fn run_stress(dir: &std::path::Path, head: &str) -> (i32, String, String, std::path::PathBuf) {
+    let cfg = stress_config(dir, head);
     let out = dir.join("out");
     let (code, stdout, err) = fricjam(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     (code, stdout, err, out)
@@ -139,12 +145,10 @@ fn a_sweep_with_a_failed_point_says_so_and_exits_1() {
 fn stress_list_shows_each_points_state_and_a_shard_answers_for_its_own() {
     // point 1 fails as in the test above (sigma = 5e-2 on walls one d_max thick); point 0 flows
     let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("s.toml");
-    std::fs::write(
-        &cfg,
-        "seed = 5\n[system]\nn = 128\nphi = [0.7975]\n[stress]\nsigma = [1e-4, 5e-2]\nwall_thickness = 1.0\nstart_rate = 1e-3\nstart_strain = 0.05\nt_run = 300.0\njam_window = 50.0\nprofile_interval = 50.0\nprofile_bins = 4\n",
-    )
-    .unwrap();
+    let cfg = stress_config(
+        dir.path(),
+        "seed = 5\n[system]\nn = 128\nphi = [0.7975]\n[stress]\nsigma = [1e-4, 5e-2]\nwall_thickness = 1.0\nstart_rate = 1e-3\nstart_strain = 0.05\n",
+    );
     let out = dir.path().join("out");
     let stress = |extra: &[&str]| {
         let mut args = vec!["stress", cfg.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-plots"];
