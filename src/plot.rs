@@ -136,6 +136,10 @@ impl Chart {
     }
 }
 
+/// Legend and small-label font. 14 px because plotters' ttf rasteriser drops the upper half
+/// of a 'j' at 11-13, 18 and 20 px (DejaVu Sans), which turned "jam threshold" into ",am".
+pub const LABEL_FONT: (&str, f64) = ("sans-serif", 14.0);
+
 /// A colour from a fixed qualitative palette, cycling.
 pub fn palette(i: usize) -> RGBColor {
     const COLORS: [RGBColor; 8] = [
@@ -368,7 +372,7 @@ where
         ctx.configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .label_font(("sans-serif", 14))
+            .label_font(LABEL_FONT)
             .position(match chart.legend {
                 Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
                 Legend::UpperRight => SeriesLabelPosition::UpperRight,

@@ -71,6 +71,8 @@ pub fn time_series(stem: &Path, title: &str, series: &[TimeSeries], threshold: f
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 24))
             .margin(15)
+            // room for half of the last time label, centred on the right edge
+            .margin_right(35)
             .x_label_area_size(45)
             .y_label_area_size(75)
             .build_cartesian_2d(0.0..t_run, (lo..hi).log_scale())
@@ -79,6 +81,7 @@ pub fn time_series(stem: &Path, title: &str, series: &[TimeSeries], threshold: f
             .configure_mesh()
             .x_desc("t")
             .y_desc("|gamma_dot|")
+            .x_label_formatter(&|v| format!("{v:.0}"))
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .draw()
             .map_err(perr(stem))?;
@@ -100,6 +103,7 @@ pub fn time_series(stem: &Path, title: &str, series: &[TimeSeries], threshold: f
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
         chart
             .configure_series_labels()
+            .label_font(crate::plot::LABEL_FONT)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperRight)
@@ -271,6 +275,7 @@ pub fn tau_map(
             }
             chart
                 .configure_series_labels()
+                .label_font(crate::plot::LABEL_FONT)
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
                 .draw()
@@ -287,6 +292,7 @@ pub fn tau_map(
             .disable_mesh()
             .disable_x_axis()
             .y_desc("tau_jam / T_run")
+            .axis_desc_style(crate::plot::LABEL_FONT)
             .y_labels(6)
             .draw()
             .map_err(perr(stem))?;
@@ -370,6 +376,7 @@ pub fn flow_curve(stem: &Path, curves: &[FlowCurve], reference: Option<(&str, &[
         }
         chart
             .configure_series_labels()
+            .label_font(crate::plot::LABEL_FONT)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperLeft)
