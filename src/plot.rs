@@ -140,9 +140,10 @@ impl Chart {
 /// of a 'j' at 11-13, 18 and 20 px (DejaVu Sans), which turned "jam threshold" into ",am".
 pub const LABEL_FONT: (&str, f64) = ("sans-serif", 14.0);
 
-/// A colour from a fixed qualitative palette, cycling.
+/// A colour from a fixed qualitative palette (matplotlib's tab10), cycling: ten, so that the
+/// ten stresses of `paper-fig4` in one Fig. 3 each get their own.
 pub fn palette(i: usize) -> RGBColor {
-    const COLORS: [RGBColor; 8] = [
+    const COLORS: [RGBColor; 10] = [
         RGBColor(0x1f, 0x77, 0xb4),
         RGBColor(0xff, 0x7f, 0x0e),
         RGBColor(0x2c, 0xa0, 0x2c),
@@ -151,6 +152,8 @@ pub fn palette(i: usize) -> RGBColor {
         RGBColor(0x8c, 0x56, 0x4b),
         RGBColor(0xe3, 0x77, 0xc2),
         RGBColor(0x7f, 0x7f, 0x7f),
+        RGBColor(0xbc, 0xbd, 0x22),
+        RGBColor(0x17, 0xbe, 0xcf),
     ];
     COLORS[i % COLORS.len()]
 }
