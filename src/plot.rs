@@ -219,7 +219,7 @@ fn ranges(chart: &Chart) -> ((f64, f64), (f64, f64)) {
 }
 
 /// Tick labels without float noise: "1e-5" on log axes, "0.785" on linear ones.
-fn tick_label(scale: Scale, v: f64) -> String {
+pub(crate) fn tick_label(scale: Scale, v: f64) -> String {
     match scale {
         Scale::Log => format!("{v:.0e}"),
         Scale::Linear => {

@@ -81,7 +81,7 @@ pub fn time_series(stem: &Path, title: &str, series: &[TimeSeries], threshold: f
             .configure_mesh()
             .x_desc("t")
             .y_desc("|gamma_dot|")
-            .x_label_formatter(&|v| format!("{v:.0}"))
+            .x_label_formatter(&|v| crate::plot::tick_label(crate::plot::Scale::Linear, *v))
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .draw()
             .map_err(perr(stem))?;
