@@ -139,21 +139,21 @@ pub fn read_f64(loc: &hdf5::Group, name: &str, file: &Path) -> Result<Vec<f64>> 
         .map_err(|e| Error::data(file.display(), format!("dataset {name}: {e}")))
 }
 
-pub fn read_attr_str(loc: &hdf5::Group, name: &str, file: &Path) -> Result<String> {
+/// A scalar attribute, with an error that names the file and the attribute.
+fn read_attr_scalar<T: hdf5::H5Type>(loc: &hdf5::Group, name: &str, file: &Path) -> Result<T> {
     loc.attr(name)
-        .and_then(|a| a.read_scalar::<hdf5::types::VarLenUnicode>())
-        .map(|v| v.as_str().to_string())
+        .and_then(|a| a.read_scalar::<T>())
         .map_err(|e| Error::data(file.display(), format!("attribute {name}: {e}")))
+}
+
+pub fn read_attr_str(loc: &hdf5::Group, name: &str, file: &Path) -> Result<String> {
+    read_attr_scalar::<hdf5::types::VarLenUnicode>(loc, name, file).map(|v| v.as_str().to_string())
 }
 
 pub fn read_attr_f64(loc: &hdf5::Group, name: &str, file: &Path) -> Result<f64> {
-    loc.attr(name)
-        .and_then(|a| a.read_scalar::<f64>())
-        .map_err(|e| Error::data(file.display(), format!("attribute {name}: {e}")))
+    read_attr_scalar(loc, name, file)
 }
 
 pub fn read_attr_u64(loc: &hdf5::Group, name: &str, file: &Path) -> Result<u64> {
-    loc.attr(name)
-        .and_then(|a| a.read_scalar::<u64>())
-        .map_err(|e| Error::data(file.display(), format!("attribute {name}: {e}")))
+    read_attr_scalar(loc, name, file)
 }
