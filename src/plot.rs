@@ -9,6 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
+use plotters::coord::combinators::{BindKeyPoints, LogCoord, WithKeyPoints};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -229,6 +230,43 @@ pub(crate) fn tick_label(scale: Scale, v: f64) -> String {
     }
 }
 
+/// The ticks of a log axis over [lo, hi]: labelled ones (each decade from three decades on, 1, 2
+/// and 5 a decade from one, every 1..9 below one) and the light grid (1..9 a decade). Plotters'
+/// own log ticks label some values twice ("1e-4" at 1e-4 and at 1e-5 x 10) and crowd the light
+/// lines on ranges under two decades.
+pub(crate) fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
+    const EVERY: [f64; 9] = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0];
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return (Vec::new(), Vec::new());
+    }
+    let decades = (hi / lo).log10();
+    let labelled: &[f64] = if decades >= 3.0 {
+        &[1.0]
+    } else if decades >= 1.0 {
+        &[1.0, 2.0, 5.0]
+    } else {
+        &EVERY
+    };
+    // a relative slack keeps a tick that falls on an end of the range (10^e against a literal)
+    let (from, to) = (lo * (1.0 - 1e-9), hi * (1.0 + 1e-9));
+    let points = |mantissas: &[f64]| {
+        let mut v = Vec::new();
+        let mut e = lo.log10().floor() as i32;
+        while 10f64.powi(e) <= to {
+            v.extend(mantissas.iter().map(|m| m * 10f64.powi(e)).filter(|x| (from..=to).contains(x)));
+            e += 1;
+        }
+        v
+    };
+    (points(labelled), points(&EVERY))
+}
+
+/// A log axis over [lo, hi] with the ticks of [`log_ticks`].
+pub(crate) fn log_axis(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
+    let (labelled, light) = log_ticks(lo, hi);
+    (lo..hi).log_scale().with_key_points(labelled).with_light_points(light)
+}
+
 /// Split at points the axes cannot show or that lie outside the ranges `xr`, `yr` (plotters
 /// would pin those to the border).
 fn segments(
@@ -400,13 +438,13 @@ fn draw_all<DB: DrawingBackend>(
         match (chart.x_scale, chart.y_scale) {
             (Scale::Linear, Scale::Linear) => draw_panel(area, chart, x0..x1, y0..y1, b)?,
             (Scale::Log, Scale::Linear) => {
-                draw_panel(area, chart, (x0..x1).log_scale(), y0..y1, b)?
+                draw_panel(area, chart, log_axis(x0, x1), y0..y1, b)?
             }
             (Scale::Linear, Scale::Log) => {
-                draw_panel(area, chart, x0..x1, (y0..y1).log_scale(), b)?
+                draw_panel(area, chart, x0..x1, log_axis(y0, y1), b)?
             }
             (Scale::Log, Scale::Log) => {
-                draw_panel(area, chart, (x0..x1).log_scale(), (y0..y1).log_scale(), b)?
+                draw_panel(area, chart, log_axis(x0, x1), log_axis(y0, y1), b)?
             }
         }
     }
@@ -440,6 +478,28 @@ pub fn write_figure(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn log_ticks_label_each_value_once_and_stay_in_range() {
+        // Fig. 6 of a one-phi run: 6.7e-6..3.3e-4 (1.7 decades) and 6.1e-5..6.1e-4 (one)
+        for (lo, hi, want) in [
+            (6.7e-6, 3.3e-4, vec!["1e-5", "2e-5", "5e-5", "1e-4", "2e-4"]),
+            (6.1e-5, 6.1e-4, vec!["1e-4", "2e-4", "5e-4"]),
+            (2e-4, 9e-4, vec!["2e-4", "3e-4", "4e-4", "5e-4", "6e-4", "7e-4", "8e-4", "9e-4"]),
+            (1e-9, 1e-1, vec!["1e-9", "1e-8", "1e-7", "1e-6", "1e-5", "1e-4", "1e-3", "1e-2", "1e-1"]),
+        ] {
+            let (labelled, light) = log_ticks(lo, hi);
+            let labels: Vec<String> = labelled.iter().map(|&v| tick_label(Scale::Log, v)).collect();
+            assert_eq!(labels, want, "range {lo}..{hi}");
+            assert!(light.iter().all(|&v| v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9)));
+            assert!(light.windows(2).all(|w| w[0] < w[1]));
+            // every labelled tick is also a grid line
+            assert!(labelled.iter().all(|v| light.contains(v)));
+        }
+        // no range a log axis can show: no ticks (and no endless loop)
+        assert_eq!(log_ticks(0.0, 1.0), (vec![], vec![]));
+        assert_eq!(log_ticks(1e-3, f64::INFINITY), (vec![], vec![]));
+    }
 
     #[test]
     fn segments_break_at_invisible_points() {

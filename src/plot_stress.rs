@@ -75,7 +75,7 @@ pub fn time_series(stem: &Path, title: &str, series: &[TimeSeries], threshold: f
             .margin_right(35)
             .x_label_area_size(45)
             .y_label_area_size(75)
-            .build_cartesian_2d(0.0..t_run, (lo..hi).log_scale())
+            .build_cartesian_2d(0.0..t_run, crate::plot::log_axis(lo, hi))
             .map_err(perr(stem))?;
         chart
             .configure_mesh()
@@ -330,7 +330,7 @@ pub fn flow_curve(stem: &Path, curves: &[FlowCurve], reference: Option<(&str, &[
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(75)
-            .build_cartesian_2d((gx0..gx1).log_scale(), (sy0..sy1).log_scale())
+            .build_cartesian_2d(crate::plot::log_axis(gx0, gx1), crate::plot::log_axis(sy0, sy1))
             .map_err(perr(stem))?;
         chart
             .configure_mesh()
