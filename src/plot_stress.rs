@@ -82,7 +82,7 @@ pub fn time_series(stem: &Path, title: &str, series: &[TimeSeries], threshold: f
             .x_desc("t")
             .y_desc("|gamma_dot|")
             .x_label_formatter(&|v| crate::plot::tick_label(crate::plot::Scale::Linear, *v))
-            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .y_label_formatter(&|v| crate::plot::tick_label(crate::plot::Scale::Log, *v))
             .draw()
             .map_err(perr(stem))?;
         for (k, s) in series.iter().enumerate() {
@@ -336,8 +336,8 @@ pub fn flow_curve(stem: &Path, curves: &[FlowCurve], reference: Option<(&str, &[
             .configure_mesh()
             .x_desc("<gamma_dot> (flowing part)")
             .y_desc("sigma")
-            .x_label_formatter(&|v| format!("{v:.0e}"))
-            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .x_label_formatter(&|v| crate::plot::tick_label(crate::plot::Scale::Log, *v))
+            .y_label_formatter(&|v| crate::plot::tick_label(crate::plot::Scale::Log, *v))
             .draw()
             .map_err(perr(stem))?;
         if let Some((label, pts)) = reference {
