@@ -7,6 +7,7 @@ mod common;
 use common::{paper_like, synthetic_run, write_runs, Gauss};
 use fricjam::analysis::{
     self, fit_model, flow_points, read_run, write_run, AnalysisOptions, FitMode, RunData,
+    TransitionOptions,
 };
 use fricjam::cli::analyze_cmd::{self, AnalyzeArgs};
 
@@ -448,4 +449,84 @@ fn cli_analyze_reports_with_paper_values() {
     broken_file(&bad, Some(0.8), &[], &[]);
     let e = analyze_cli(vec![bad], false, None).unwrap_err();
     assert!(e.contains("bad.h5") && e.contains("no flow curve"), "{e}");
+}
+
+#[test]
+fn largest_inertial_rate_is_the_top_of_the_model_inertial_branch() {
+    use fricjam::analysis::transitions::largest_inertial_rate;
+    use fricjam::model::{ideal_sweep, log_space, Branch, ModelParams};
+    let opts = TransitionOptions::default();
+    // synthetic_run's rates: 10 a decade from 1e-1 down to 1e-6
+    let rates = log_space(1e-1, 1e-6, 51);
+    let step = 10f64.powf(0.1);
+    // phis checked at a continuous steep step, at a drop, without an inertial branch, and on
+    // a frictionless curve (no step)
+    let mut seen = [0; 4];
+    let p = paper_like();
+    for phi in phis() {
+        let run = synthetic_run(&p, phi, 1e-6, 1e-1, 10, 1e-3, None);
+        let got = largest_inertial_rate(&run, &opts);
+        let curve = p.at(phi).flow_curve();
+        let (down, _) = ideal_sweep(&curve, &rates, &[]);
+        if phi < p.phi_c() {
+            // one branch, but the frictional term makes its rise steeper than the drop
+            // criterion between neighbouring rates: the rate below the steepest step
+            let slope = |k: usize| (down[k].sigma / down[k + 1].sigma).ln() / step.ln();
+            let steepest = (0..down.len() - 1).max_by(|&a, &b| slope(a).total_cmp(&slope(b))).unwrap();
+            assert!(slope(steepest) > opts.min_drop_slope, "phi {phi}: not the case meant, steepest slope {}", slope(steepest));
+            assert_eq!(got, Some(down[steepest + 1].gamma_dot), "phi {phi}");
+            seen[0] += 1;
+        } else if phi > p.phi_c() + 1e-3 && phi < p.phi_sigma() {
+            // a drop (within 1e-3 of phi_c the loop is narrower than the rate step, see
+            // transitions_recovered_from_noise_free_model_curves): the ideal sweep's first rate
+            // on the lower branch
+            let expected = down.iter().find(|pt| pt.branch == Branch::Lower).map(|pt| pt.gamma_dot);
+            assert!(expected.is_some(), "phi {phi}: the model sweep does not drop");
+            assert_eq!(got, expected, "phi {phi}");
+            seen[1] += 1;
+        } else if phi > p.phi_sigma() {
+            // the decreasing sweep stays on the upper branch down to its yield stress
+            assert_eq!(got, None, "phi {phi}");
+            seen[2] += 1;
+        }
+    }
+    // b = 0: the slope falls from Bagnold's 2 to the plastic 1/2 without a step, so the walk
+    // decides: from the lowest rate up, the secant to the rate 10^0.5 lower (5 rates down)
+    // must stay >= 1.8; the model's own stresses give the rate where it first falls below
+    let frictionless = ModelParams::frictionless(100.0, 100.0, 0.84).unwrap();
+    for phi in [0.78, 0.80, 0.82] {
+        let run = synthetic_run(&frictionless, phi, 1e-6, 1e-1, 10, 1e-3, None);
+        let got = largest_inertial_rate(&run, &opts);
+        let (down, _) = ideal_sweep(&frictionless.at(phi).flow_curve(), &rates, &[]);
+        let secant = |k: usize| (down[k].sigma / down[k + 5].sigma).ln() / 10f64.sqrt().ln();
+        let first_failing = (0..down.len() - 5).rev().find(|&k| secant(k) < opts.min_bagnold_slope).unwrap();
+        assert!(first_failing + 1 < down.len() - 5, "phi {phi}: not the case meant, the lowest secant fails");
+        assert_eq!(got, Some(down[first_failing + 1].gamma_dot), "phi {phi}");
+        seen[3] += 1;
+    }
+    assert_eq!(seen, [8, 3, 2, 3]);
+}
+
+#[test]
+fn analyze_prints_start_rates_that_a_stress_configuration_takes() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = paper_like();
+    let phis = [0.79, 0.796, 0.81];
+    let runs: Vec<RunData> = phis.iter().map(|&phi| synthetic_run(&p, phi, 1e-6, 1e-1, 10, 1e-3, None)).collect();
+    let text = analyze_cli(write_runs(dir.path(), &runs), false, None).unwrap();
+    let line = text.lines().find(|l| l.starts_with("start_rate = ")).unwrap_or_else(|| panic!("{text}"));
+    assert!(text.contains("note: phi = 0.81: no inertial branch"), "{text}");
+    let toml = format!("version = 1\nkind = \"stress\"\nseed = 1\n[system]\nn = 1024\nphi = [0.79, 0.796]\n[stress]\nsigma = [1e-4]\n{line}\n");
+    let config = fricjam::config::RunConfig::from_toml(&toml, "test").unwrap();
+    let stress = config.stress.unwrap();
+    for (run, phi) in runs.iter().zip(&phis[..2]) {
+        let expected = fricjam::analysis::transitions::largest_inertial_rate(run, &TransitionOptions::default()).unwrap();
+        // the printed rates are exact (shortest round-trip form)
+        assert_eq!(stress.start_rate.at(*phi).unwrap(), expected);
+    }
+    // the phi without an inertial branch is missing from the line, so a configuration that
+    // lists it is refused with the field named
+    let with_missing = toml.replace("phi = [0.79, 0.796]", "phi = [0.79, 0.796, 0.81]");
+    let e = fricjam::config::RunConfig::from_toml(&with_missing, "test").unwrap_err().to_string();
+    assert!(e.contains("stress.start_rate") && e.contains("needs a pair for phi = 0.81"), "{e}");
 }

@@ -110,6 +110,26 @@ fn run_takes_a_stress_configuration() {
 }
 
 #[test]
+fn a_start_rate_per_phi_reuses_points_of_the_same_rate_and_refuses_others() {
+    // the point key holds the rate the phi starts from, not the form the configuration gives
+    let dir = tempfile::tempdir().unwrap();
+    let head = |rate: &str| format!("seed = 2\n[system]\nn = 128\nphi = [0.79]\n[stress]\nsigma = [2e-3]\nwall_thickness = 1.0\nstart_rate = {rate}\nstart_strain = 0.05\n");
+    let out = dir.path().join("out");
+    let stress = |rate: &str| {
+        let cfg = stress_config(dir.path(), &head(rate));
+        fricjam(&["stress", cfg.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-plots"])
+    };
+    let (code, _, err) = stress("1e-3");
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = stress("[[0.79, 1e-3]]");
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("0 computed, 1 already done"), "{err}");
+    let (code, _, err) = stress("[[0.79, 2e-3]]");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("different configuration for this point"), "{err}");
+}
+
+#[test]
 fn a_sweep_with_a_failed_point_says_so_and_exits_1() {
     // walls one d_max thick under sigma = 5e-2: a bulk disk gets behind a wall (tests/stress.rs)
     let dir = tempfile::tempdir().unwrap();

@@ -8,7 +8,7 @@
 use fricjam::contact::ContactLaw;
 use fricjam::forces::{self, Execution};
 use fricjam::protocol::shear::DEFAULT_DT;
-use fricjam::protocol::stress::{self, PointSelection, PointSpec, StressProtocol};
+use fricjam::protocol::stress::{self, PointSelection, PointSpec, StartRate, StressProtocol};
 use fricjam::state::{Particles, Role};
 use fricjam::stats;
 use fricjam::walls::{self, WallSystem};
@@ -21,7 +21,7 @@ fn law() -> ContactLaw {
 fn small_protocol(sigma: Vec<f64>, t_run: f64) -> StressProtocol {
     StressProtocol {
         sigma,
-        start_rate: 1e-3,
+        start_rate: StartRate::Uniform(1e-3),
         start_strain: 0.05,
         t_run,
         jam_window: t_run / 6.0,
@@ -37,7 +37,7 @@ fn steady_flow_bulk_stress_profile_equals_imposed_sigma() {
     // phi = 0.70 is far below jamming: it flows at any stress, and reaches a steady state fast
     let (n, phi, sigma) = (256, 0.70, 2e-3);
     let p = StressProtocol {
-        start_rate: 1e-2,
+        start_rate: StartRate::Uniform(1e-2),
         start_strain: 0.5,
         ..small_protocol(vec![sigma], 1e4)
     };
@@ -176,7 +176,7 @@ fn jammed_packing_under_zero_stress_stays_at_rest() {
     // from that static packing (cutting changes no bulk contact: the layers are thicker than a
     // contact).
     let p = StressProtocol {
-        start_rate: 0.0,
+        start_rate: StartRate::Uniform(0.0),
         start_strain: 0.0,
         stop_when_jammed: false,
         ..small_protocol(vec![0.0], 3000.0)
@@ -393,6 +393,8 @@ fn small_run_summary_snapshot() {
     for a in ["tau_jam", "gamma_dot_flow", "gamma_dot_flow_drift", "gamma_dot_flow_steady"] {
         assert!(g.attr(a).is_ok(), "point attribute {a} missing");
     }
+    let start_rate = small_protocol(vec![1e-4], 300.0).start_rate.at(0.7975).unwrap();
+    assert_eq!(g.attr("start_rate").unwrap().read_scalar::<f64>().unwrap(), start_rate);
     assert!(r.summary.records.iter().all(|p| p.gamma_dot_flow_steady.is_some()));
     assert!(dir.path().join("summary.csv").exists() && dir.path().join("summary.h5").exists());
 }

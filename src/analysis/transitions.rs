@@ -72,6 +72,9 @@ pub struct RunSummary {
     pub gamma_dot_sigma: Option<Measured>,
     /// inertial eta = sigma / gamma_dot^2 (None: no inertial points)
     pub eta: Option<Measured>,
+    /// the largest rate of the inertial branch, the stress protocol's start rate (SPEC 4;
+    /// [`largest_inertial_rate`])
+    pub largest_inertial_rate: Option<f64>,
 }
 
 /// A sweep's points sorted by decreasing rate.
@@ -118,6 +121,38 @@ fn drop_index(points: &[(f64, f64, f64)], opts: &TransitionOptions) -> Option<us
         }
     }
     best.map(|b| b.0)
+}
+
+/// The start rate of the stress-controlled protocol (SPEC 4): the largest rate of the inertial
+/// branch of the decreasing sweep.
+/// - Below a drop (a step between neighbouring rates steeper than `min_drop_slope` and
+///   significant), the first rate: the sweep falls from the upper branch onto the inertial one
+///   there. Unlike gamma_dot_sigma, a step counts here even without a resolved loop (at N =
+///   8000, phi = 0.79 the stress falls 19x between neighbouring rates with the up sweep
+///   within 3 errors): steep and continuous or discontinuous, the flow below it is inertial.
+/// - Without one, the sweep is walked up from its lowest rate; a rate is inertial while the
+///   log-slope d ln sigma / d ln gamma_dot from the nearest rate at least 3 times lower (as
+///   for eta: not the noise of neighbouring points) is at least `min_bagnold_slope`, and the
+///   last rate that passes is the answer.
+///
+/// None: no rate passes (a yield-stress plateau, or fewer rates than a factor 3 spans).
+pub fn largest_inertial_rate(run: &RunData, opts: &TransitionOptions) -> Option<f64> {
+    let down = sorted_desc(&run.down);
+    if let Some(i) = drop_index(&down, opts) {
+        return Some(down[i + 1].0);
+    }
+    let mut largest = None;
+    for k in (0..down.len()).rev() {
+        let (g, s, _) = down[k];
+        let Some(&(g_low, s_low, _)) = down[k + 1..].iter().find(|p| p.0 * 3.0 <= g) else {
+            continue;
+        };
+        if !(s > 0.0 && s_low > 0.0) || (s / s_low).ln() / (g / g_low).ln() < opts.min_bagnold_slope {
+            break;
+        }
+        largest = Some(g);
+    }
+    largest
 }
 
 /// Summarise one run (see the module header for the definitions).
@@ -180,6 +215,7 @@ pub fn summarize(run: &RunData, opts: &TransitionOptions) -> RunSummary {
         stress_jump: jump,
         gamma_dot_sigma,
         eta,
+        largest_inertial_rate: largest_inertial_rate(run, opts),
     }
 }
 

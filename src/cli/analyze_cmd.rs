@@ -3,7 +3,9 @@
 //! implies from the paper's phi_c and phi_eta (0.7967-0.7988, SPEC 7). Nothing is gated on the
 //! paper's numbers. JSON keys: `runs`, `phi_c`, `phi_sigma`, `phi_eta` (each with `value`,
 //! `err`, `line`, `free_exponent`), `model_phi_sigma`, `model_fit`, `model_fit_free_b`,
-//! `paper`, `notes` (the serialisation of `analysis::AnalysisReport`).
+//! `paper`, `notes` (the serialisation of `analysis::AnalysisReport`). Each run's
+//! `largest_inertial_rate` is the stress protocol's start rate (SPEC 4); the text report ends
+//! with them as a `start_rate = [[phi, rate], ...]` line for a `[stress]` section.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -116,11 +118,43 @@ fn fit_line(label: &str, f: &Option<ModelFit>) -> String {
     }
 }
 
+/// The `[stress]` line that starts each phi from the largest rate of its inertial branch (SPEC
+/// 4), with the exact rates of the runs, and the phis that have none.
+fn start_rate_line(runs: &[analysis::transitions::RunSummary]) -> String {
+    let pairs: Vec<String> = runs
+        .iter()
+        .filter_map(|r| r.largest_inertial_rate.map(|g| format!("[{}, {g:e}]", r.phi)))
+        .collect();
+    let mut s = String::new();
+    if !pairs.is_empty() {
+        s.push_str(&format!(
+            "stress start rates (SPEC 4, the largest rate of each inertial branch), for [stress]:\nstart_rate = [{}]\n",
+            pairs.join(", ")
+        ));
+    }
+    for (k, r) in runs.iter().enumerate() {
+        if runs[..k].iter().any(|o| o.phi == r.phi) && !runs[k + 1..].iter().any(|o| o.phi == r.phi) {
+            let n = runs.iter().filter(|o| o.phi == r.phi).count();
+            s.push_str(&format!(
+                "note: phi = {} has {n} runs: keep one [phi, rate] pair for it (a configuration takes one a phi)\n",
+                r.phi
+            ));
+        }
+    }
+    for r in runs.iter().filter(|r| r.largest_inertial_rate.is_none()) {
+        s.push_str(&format!(
+            "note: phi = {}: no inertial branch in the decreasing sweep ({}); give its start rate by hand or sweep to lower rates (strain.rate_min)\n",
+            r.phi, r.path
+        ));
+    }
+    s
+}
+
 /// The plain-text report.
 pub fn human(r: &AnalysisReport) -> String {
     let p = &r.paper;
     let mut s = String::new();
-    s.push_str("run summaries (phi: stress jump | drop rate gamma_dot_sigma | inertial eta)\n");
+    s.push_str("run summaries (phi: stress jump | drop rate gamma_dot_sigma | inertial eta | largest inertial rate)\n");
     for run in &r.runs {
         let m = |v: Option<analysis::transitions::Measured>| {
             v.map_or("-".to_string(), |m| {
@@ -128,11 +162,12 @@ pub fn human(r: &AnalysisReport) -> String {
             })
         };
         s.push_str(&format!(
-            "  {:.5}: {} | {} | {}   ({} down, {} up) {}\n",
+            "  {:.5}: {} | {} | {} | {}   ({} down, {} up) {}\n",
             run.phi,
             m(run.stress_jump),
             m(run.gamma_dot_sigma),
             m(run.eta),
+            run.largest_inertial_rate.map_or("-".to_string(), |g| format!("{g:.4e}")),
             run.n_down,
             run.n_up,
             run.path
@@ -169,6 +204,7 @@ pub fn human(r: &AnalysisReport) -> String {
     s.push_str(&fit_line("model fit, b = b_c(phi_c) (paper)", &r.model_fit));
     s.push_str(&fit_line("model fit, b free", &r.model_fit_free_b));
     s.push_str("errors: fit errors times max(1, sqrt(chi2_red)); model-fit errors are conditional on the fixed phi_c, phi_eta\n");
+    s.push_str(&start_rate_line(&r.runs));
     for n in &r.notes {
         s.push_str(&format!("note: {n}\n"));
     }

@@ -2,7 +2,7 @@
 //! 4 and 6): the configuration, one (phi, sigma, sample) point, and resumable sweeps.
 //!
 //! A point: a random packing at phi (seeded by the master seed, phi and the sample index) is
-//! sheared with Lees-Edwards boundaries at `start_rate` (the largest rate of the inertial
+//! sheared with Lees-Edwards boundaries at its phi's `start_rate` (the largest rate of the inertial
 //! branch) for `start_strain`, then walls are frozen in ([`crate::walls`]) and the top wall is
 //! driven by sigma L e_x for at most `t_run`. Recorded: gamma_dot(t) = V / h every step for the
 //! jamming criterion and every `sample_interval` in the file, with the bulk stress, pressure,
@@ -46,6 +46,97 @@ use std::time::Instant;
 /// with fewer there is no bulk whose stress profile could be measured.
 pub const MIN_BULK_THICKNESS: f64 = 4.0;
 
+/// `stress.start_rate`: the Lees-Edwards rate of the start state, one for every phi or one per
+/// phi. SPEC 4 starts each phi from the largest rate of its inertial branch in the
+/// strain-controlled runs, which `fricjam analyze` prints, for those runs, as a per-phi value
+/// ready to paste (`analysis::transitions::largest_inertial_rate`).
+///
+/// In TOML a number (`start_rate = 1e-4`) or a list of `[phi, rate]` pairs
+/// (`start_rate = [[0.79, 1.78e-4], [0.80, 1e-4]]`), one pair for each phi of `system.phi`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StartRate {
+    /// The same rate at every phi.
+    Uniform(f64),
+    /// `(phi, rate)` pairs; a phi is matched by its exact value in `system.phi`.
+    PerPhi(Vec<(f64, f64)>),
+}
+
+impl StartRate {
+    /// The start rate at `phi` (an error names the missing phi and the phis given).
+    pub fn at(&self, phi: f64) -> Result<f64> {
+        match self {
+            StartRate::Uniform(rate) => Ok(*rate),
+            StartRate::PerPhi(pairs) => pairs.iter().find(|p| p.0 == phi).map(|p| p.1).ok_or_else(|| {
+                let given: Vec<String> = pairs.iter().map(|p| p.0.to_string()).collect();
+                Error::invalid(
+                    "stress.start_rate",
+                    format!("[phi, rate] pairs for phi = {}", given.join(", ")),
+                    format!("needs a pair for phi = {phi} (each phi of system.phi, written with the same value)"),
+                )
+            }),
+        }
+    }
+
+    /// Every rate given, with the phi it belongs to (None for a uniform rate).
+    fn entries(&self) -> Vec<(Option<f64>, f64)> {
+        match self {
+            StartRate::Uniform(rate) => vec![(None, *rate)],
+            StartRate::PerPhi(pairs) => pairs.iter().map(|&(phi, rate)| (Some(phi), rate)).collect(),
+        }
+    }
+}
+
+impl Default for StartRate {
+    /// 1e-4: at phi = 0.7975, N = 1024 the strain-controlled stress is 3.2e-4 (z = 2.4,
+    /// inertial) at 1e-4 and 1.6e-3 (z = 3.0, plastic) at 3e-4 (SPEC 3 puts the drop at a few
+    /// 1e-4); at N = 8000, phi = 0.79 the inertial branch of the decreasing sweep begins at
+    /// 1.78e-4 (docs/results/strain_n8000).
+    fn default() -> Self {
+        StartRate::Uniform(1e-4)
+    }
+}
+
+impl Serialize for StartRate {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        match self {
+            StartRate::Uniform(rate) => s.serialize_f64(*rate),
+            StartRate::PerPhi(pairs) => {
+                let arrays: Vec<[f64; 2]> = pairs.iter().map(|&(phi, rate)| [phi, rate]).collect();
+                arrays.serialize(s)
+            }
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for StartRate {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = StartRate;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a rate (a number) or a list of [phi, rate] pairs, e.g. [[0.79, 1.78e-4], [0.80, 1e-4]]")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> std::result::Result<StartRate, E> {
+                Ok(StartRate::Uniform(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<StartRate, E> {
+                Ok(StartRate::Uniform(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<StartRate, E> {
+                Ok(StartRate::Uniform(v as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<StartRate, A::Error> {
+                let mut pairs = Vec::new();
+                while let Some([phi, rate]) = seq.next_element::<[f64; 2]>()? {
+                    pairs.push((phi, rate));
+                }
+                Ok(StartRate::PerPhi(pairs))
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
+}
+
 /// The `[stress]` section of a configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -58,11 +149,10 @@ pub struct StressProtocol {
     /// left in the bulk (see `crate::walls`). At N = 8000, phi = 0.7975 a bulk disk got
     /// through it at sigma = 4.6e-3 and 1e-2; the paper presets use 2.5, which held there.
     pub wall_thickness: f64,
-    /// Lees-Edwards rate of the start state: the largest rate of the inertial branch. Default
-    /// 1e-4: at phi = 0.7975, N = 1024 the strain-controlled stress is 3.2e-4 (z = 2.4,
-    /// inertial) at 1e-4 and 1.6e-3 (z = 3.0, plastic) at 3e-4 (SPEC 3 puts the drop at a few
-    /// 1e-4). 0 starts from the packing at rest.
-    pub start_rate: f64,
+    /// Lees-Edwards rate of the start state: the largest rate of the inertial branch, one for
+    /// all phi or one per phi ([`StartRate`], whose default says why 1e-4). 0 starts from the
+    /// packing at rest.
+    pub start_rate: StartRate,
     /// Strain sheared at `start_rate` before the walls are frozen. Default 1: the waiting
     /// strain of the strain-controlled protocol (SPEC 3), long enough for the profile to form.
     pub start_strain: f64,
@@ -110,7 +200,7 @@ impl Default for StressProtocol {
             sigma: vec![1e-3],
             samples: 1,
             wall_thickness: DEFAULT_WALL_THICKNESS,
-            start_rate: 1e-4,
+            start_rate: StartRate::default(),
             start_strain: 1.0,
             t_run: 4e4,
             jam_threshold: 1e-6,
@@ -155,14 +245,26 @@ impl StressProtocol {
                 "must be >= 1 (in d_max): a thinner layer has holes bulk disks escape through",
             ));
         }
-        if !(self.start_rate >= 0.0 && self.start_rate.is_finite()) {
-            return Err(Error::invalid("stress.start_rate", self.start_rate, "must be finite and >= 0"));
+        let entries = self.start_rate.entries();
+        if entries.is_empty() {
+            return Err(Error::invalid("stress.start_rate", "[]", "give a rate, or a [phi, rate] pair for each phi of system.phi"));
+        }
+        for (k, &(phi, rate)) in entries.iter().enumerate() {
+            let at = phi.map_or(String::new(), |phi| format!(" (the pair for phi = {phi})"));
+            if !(rate >= 0.0 && rate.is_finite()) {
+                return Err(Error::invalid("stress.start_rate", rate, format!("must be finite and >= 0{at}")));
+            }
+            if rate == 0.0 && self.start_strain > 0.0 {
+                return Err(Error::invalid("stress.start_strain", self.start_strain, format!("must be 0 when start_rate = 0{at}: no strain accrues at rest")));
+            }
+            if let Some(phi) = phi {
+                if entries[..k].iter().any(|e| e.0 == Some(phi)) {
+                    return Err(Error::invalid("stress.start_rate", phi, "gives this phi twice: one [phi, rate] pair for each phi"));
+                }
+            }
         }
         if !(self.start_strain >= 0.0 && self.start_strain.is_finite()) {
             return Err(Error::invalid("stress.start_strain", self.start_strain, "must be finite and >= 0"));
-        }
-        if self.start_rate == 0.0 && self.start_strain > 0.0 {
-            return Err(Error::invalid("stress.start_strain", self.start_strain, "must be 0 when start_rate = 0 (no strain accrues at rest)"));
         }
         positive("stress.t_run", self.t_run)?;
         positive("stress.jam_threshold", self.jam_threshold)?;
@@ -238,8 +340,14 @@ impl StressProtocol {
             return Err(Error::invalid("system.phi", "[]", "give at least one packing fraction"));
         }
         let d_max = d.iter().cloned().fold(0.0, f64::max);
+        if let StartRate::PerPhi(pairs) = &self.start_rate {
+            if let Some(&(extra, _)) = pairs.iter().find(|p| !phis.contains(&p.0)) {
+                return Err(Error::invalid("stress.start_rate", extra, "names a phi that is not in system.phi: remove the pair or add the phi"));
+            }
+        }
         for &phi in phis {
             prepare::check_phi(phi)?;
+            self.start_rate.at(phi)?;
             let l = prepare::box_side(&d, phi);
             let bulk = l - 2.0 * self.wall_thickness * d_max;
             if bulk < MIN_BULK_THICKNESS * d_max {
@@ -398,12 +506,13 @@ pub struct PointResult {
 
 /// The Lees-Edwards start state of (phi, sample): packing, streaming profile, sheared.
 pub fn start_state(n: usize, phi: f64, seed: u64, law: &ContactLaw, dt: f64, protocol: &StressProtocol) -> Result<Simulation> {
+    let start_rate = protocol.start_rate.at(phi)?;
     let (mut particles, mut boundary) = prepare::random_packing(n, phi, seed)?;
-    boundary.shear_rate = protocol.start_rate;
-    prepare::impose_profile(&mut particles, protocol.start_rate);
+    boundary.shear_rate = start_rate;
+    prepare::impose_profile(&mut particles, start_rate);
     let mut sim = Simulation::new(particles, boundary, *law, dt, DEFAULT_SKIN)?;
-    if protocol.start_rate > 0.0 {
-        let steps = (protocol.start_strain / (protocol.start_rate * dt)).round() as u64;
+    if start_rate > 0.0 {
+        let steps = (protocol.start_strain / (start_rate * dt)).round() as u64;
         sim.run(steps)?;
     }
     Ok(sim)
@@ -707,10 +816,13 @@ struct PointKey<'a> {
     protocol: StressProtocol,
 }
 
-fn point_key(n: usize, spec: &PointSpec, law: &ContactLaw, dt: f64, protocol: &StressProtocol) -> String {
+fn point_key(n: usize, spec: &PointSpec, law: &ContactLaw, dt: f64, protocol: &StressProtocol) -> Result<String> {
     let mut p = protocol.clone();
     p.sigma.clear();
     p.samples = 0;
+    // the rate this phi starts from, written as a uniform one: the same point has the same key
+    // whichever form the configuration gives it in
+    p.start_rate = StartRate::Uniform(protocol.start_rate.at(spec.phi)?);
     serde_json::to_string(&PointKey {
         n,
         phi: spec.phi,
@@ -721,7 +833,7 @@ fn point_key(n: usize, spec: &PointSpec, law: &ContactLaw, dt: f64, protocol: &S
         law,
         protocol: p,
     })
-    .expect("point key serialises")
+    .map_err(|e| Error::data("point key", format!("cannot serialise: {e}")))
 }
 
 /// The scalar attributes of a point file.
@@ -736,9 +848,9 @@ const POINT_ATTRS: [&str; 8] = [
     "t_end",
 ];
 
-fn write_point(path: &Path, r: &PointResult, key: &str, master_seed: u64, config_toml: &str) -> Result<()> {
+fn write_point(path: &Path, r: &PointResult, key: &str, start_rate: f64, master_seed: u64, config_toml: &str) -> Result<()> {
     io::write_h5_atomically(path, |f| {
-        let g = write_point_group(f, &r.spec, key, master_seed, config_toml)?;
+        let g = write_point_group(f, &r.spec, key, start_rate, master_seed, config_toml)?;
         io::write_attr_u64(&g, "jammed", r.jammed as u64)?;
         io::write_attr_u64(&g, "steps", r.steps)?;
         let vals = [
@@ -763,9 +875,9 @@ fn write_point(path: &Path, r: &PointResult, key: &str, master_seed: u64, config
 
 /// A failed point's file: the point's attributes, `failure` (the message), `steps`, `t_end`,
 /// `wall_s`, and the series up to its last sample.
-fn write_failure(path: &Path, r: &PointFailure, key: &str, master_seed: u64, config_toml: &str) -> Result<()> {
+fn write_failure(path: &Path, r: &PointFailure, key: &str, start_rate: f64, master_seed: u64, config_toml: &str) -> Result<()> {
     io::write_h5_atomically(path, |f| {
-        let g = write_point_group(f, &r.spec, key, master_seed, config_toml)?;
+        let g = write_point_group(f, &r.spec, key, start_rate, master_seed, config_toml)?;
         io::write_attr_str(&g, "failure", &r.message)?;
         io::write_attr_u64(&g, "steps", r.steps)?;
         io::write_attr_f64(&g, "t_end", r.t_end)?;
@@ -775,7 +887,7 @@ fn write_failure(path: &Path, r: &PointFailure, key: &str, master_seed: u64, con
 }
 
 /// The provenance and point key on the file, and the point's group with its identity.
-fn write_point_group(f: &hdf5::Group, spec: &PointSpec, key: &str, master_seed: u64, config_toml: &str) -> Result<hdf5::Group> {
+fn write_point_group(f: &hdf5::Group, spec: &PointSpec, key: &str, start_rate: f64, master_seed: u64, config_toml: &str) -> Result<hdf5::Group> {
     io::write_provenance(f, master_seed, config_toml)?;
     io::write_attr_str(f, "point_key", key)?;
     let g = f.create_group(&spec.group_name()).map_err(io::h5err("group"))?;
@@ -784,6 +896,7 @@ fn write_point_group(f: &hdf5::Group, spec: &PointSpec, key: &str, master_seed: 
     io::write_attr_u64(&g, "sample", spec.sample as u64)?;
     io::write_attr_u64(&g, "point", spec.index as u64)?;
     io::write_attr_u64(&g, "seed", spec.seed)?;
+    io::write_attr_f64(&g, "start_rate", start_rate)?;
     Ok(g)
 }
 
@@ -1011,7 +1124,7 @@ impl Sweep<'_> {
         points(self.phis, self.protocol, self.seed)
     }
 
-    fn key(&self, spec: &PointSpec) -> String {
+    fn key(&self, spec: &PointSpec) -> Result<String> {
         point_key(self.n, spec, self.law, self.dt, self.protocol)
     }
 
@@ -1021,7 +1134,7 @@ impl Sweep<'_> {
         self.points()
             .into_iter()
             .map(|spec| {
-                let state = point_state(&dir, &spec, &self.key(&spec))?;
+                let state = point_state(&dir, &spec, &self.key(&spec)?)?;
                 Ok((spec, state))
             })
             .collect()
@@ -1041,7 +1154,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, config_toml: &str, selection: PointS
     let (mut computed, mut skipped) = (Vec::new(), Vec::new());
     let mut cached: Option<((u64, u64), Simulation)> = None;
     for spec in all.iter().filter(|p| selection.contains(p.index, all.len())) {
-        let key = sweep.key(spec);
+        let key = sweep.key(spec)?;
         match point_state(&dir, spec, &key)? {
             // a failed point would fail again: the run is deterministic
             PointState::Finished(_) | PointState::Failed(_) => {
@@ -1057,6 +1170,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, config_toml: &str, selection: PointS
             PointState::ToRun => {}
         }
         let (path, failure_path) = (dir.join(spec.file_name()), dir.join(spec.failure_file_name()));
+        let start_rate = protocol.start_rate.at(spec.phi)?;
         let start_key = (spec.phi.to_bits(), spec.seed);
         let start = match &cached {
             Some((k, s)) if *k == start_key => s.clone(),
@@ -1069,13 +1183,13 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, config_toml: &str, selection: PointS
         // one line a point, so that a long sweep shows where it is
         let done = match run_point(start, spec, protocol)? {
             PointOutcome::Finished(r) => {
-                write_point(&path, &r, &key, seed, config_toml)?;
+                write_point(&path, &r, &key, start_rate, seed, config_toml)?;
                 let how = if r.jammed { format!("jammed at tau_jam = {:.1}", r.tau_jam) } else { "flowed to t_run".to_string() };
                 let steady = if r.gamma_dot_flow_steady { "steady" } else { "not steady" };
                 format!("{how}, flowing part's gamma_dot {:.3e} ({steady}) ({:.0} s)", r.gamma_dot_flow, r.wall_s)
             }
             PointOutcome::Failed(f) => {
-                write_failure(&failure_path, &f, &key, seed, config_toml)?;
+                write_failure(&failure_path, &f, &key, start_rate, seed, config_toml)?;
                 format!("failed: {} ({:.0} s)", f.message, f.wall_s)
             }
         };
@@ -1221,7 +1335,7 @@ mod tests {
         // between samples (a sample every 20 steps, the window 267.4 steps; here at step 2512)
         let protocol = StressProtocol {
             sigma: vec![6e-4],
-            start_rate: 1e-4,
+            start_rate: StartRate::Uniform(1e-4),
             start_strain: 0.02,
             t_run: 2000.0,
             jam_window: 13.37,
