@@ -137,8 +137,12 @@ fn drop_index(points: &[(f64, f64, f64)], opts: &TransitionOptions) -> Option<us
 ///
 /// None: no rate passes (a yield-stress plateau, or fewer rates than a factor 3 spans).
 pub fn largest_inertial_rate(run: &RunData, opts: &TransitionOptions) -> Option<f64> {
-    let down = sorted_desc(&run.down);
-    if let Some(i) = drop_index(&down, opts) {
+    largest_inertial_rate_of(&sorted_desc(&run.down), opts)
+}
+
+/// [`largest_inertial_rate`] of a decreasing sweep already sorted by decreasing rate.
+fn largest_inertial_rate_of(down: &[(f64, f64, f64)], opts: &TransitionOptions) -> Option<f64> {
+    if let Some(i) = drop_index(down, opts) {
         return Some(down[i + 1].0);
     }
     let mut largest = None;
@@ -215,7 +219,7 @@ pub fn summarize(run: &RunData, opts: &TransitionOptions) -> RunSummary {
         stress_jump: jump,
         gamma_dot_sigma,
         eta,
-        largest_inertial_rate: largest_inertial_rate(run, opts),
+        largest_inertial_rate: largest_inertial_rate_of(&down, opts),
     }
 }
 

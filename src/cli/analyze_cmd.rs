@@ -132,9 +132,11 @@ fn start_rate_line(runs: &[analysis::transitions::RunSummary]) -> String {
             pairs.join(", ")
         ));
     }
-    for (k, r) in runs.iter().enumerate() {
-        if runs[..k].iter().any(|o| o.phi == r.phi) && !runs[k + 1..].iter().any(|o| o.phi == r.phi) {
-            let n = runs.iter().filter(|o| o.phi == r.phi).count();
+    let mut repeated: Vec<f64> = Vec::new();
+    for r in runs {
+        let n = runs.iter().filter(|o| o.phi == r.phi).count();
+        if n > 1 && !repeated.contains(&r.phi) {
+            repeated.push(r.phi);
             s.push_str(&format!(
                 "note: phi = {} has {n} runs: keep one [phi, rate] pair for it (a configuration takes one a phi)\n",
                 r.phi
