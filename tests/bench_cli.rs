@@ -78,6 +78,15 @@ fn small_run_prints_the_race_keys_as_json() {
     // provenance: the request (seed among it) and the revision of the binary
     assert_eq!((v["request"]["n"].as_u64(), v["request"]["steps"].as_u64(), v["request"]["seed"].as_u64()), (Some(64), Some(200), Some(1)));
     assert!(v["git_revision"].as_str().is_some_and(|r| !r.is_empty()), "{}", v["git_revision"]);
+    // and the machine: figures from different machines do not compare
+    let machine = &v["machine"];
+    let cpus = std::thread::available_parallelism().unwrap().get();
+    assert_eq!(machine["logical_cpus"].as_u64(), Some(cpus as u64), "{machine}");
+    let model = std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|s| s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split_once(':')).map(|(_, m)| m.trim().to_string()));
+    if let Some(model) = model {
+        assert!(machine["cpu"].as_str().is_some_and(|c| c.starts_with(&model)), "{machine} against /proc/cpuinfo's {model:?}");
+    }
+    assert!(machine["caches"].is_array(), "{machine}");
 }
 
 #[test]

@@ -69,6 +69,9 @@ pub fn run(a: BenchArgs) -> crate::Result<()> {
         .num_threads(threads)
         .build()
         .map_err(|e| Error::Other(format!("thread pool: {e}")))?;
+    if !a.json {
+        println!("machine: {}", bench::Machine::this());
+    }
     pool.install(|| {
         if let Some(sigma) = a.walls {
             if !(sigma.is_finite() && sigma >= 0.0) {
@@ -219,12 +222,13 @@ fn accuracy(req: &BenchRequest, json: bool) -> crate::Result<()> {
 }
 
 /// `v` as JSON with the request it answers (the seed among it) and the git revision of the
-/// binary, as every output of the project carries them.
+/// binary, as every output of the project carries them, and the machine it ran on.
 fn print_json_with_provenance<T: serde::Serialize>(v: &T, req: &BenchRequest) -> crate::Result<()> {
     let mut out = serde_json::to_value(v).map_err(|e| Error::Other(e.to_string()))?;
     if let Some(map) = out.as_object_mut() {
         map.insert("request".into(), serde_json::to_value(req).map_err(|e| Error::Other(e.to_string()))?);
         map.insert("git_revision".into(), crate::io::git_revision().into());
+        map.insert("machine".into(), serde_json::to_value(bench::Machine::this()).map_err(|e| Error::Other(e.to_string()))?);
     }
     super::print_json(&out)
 }
