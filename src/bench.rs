@@ -27,6 +27,9 @@ use std::time::Instant;
 /// Stress samples every this many steps (as reference/bench.py's default).
 pub const SAMPLE_EVERY: u64 = 100;
 
+/// The fewest steps of a race: two stress samples, the fewest that give an error of the mean.
+pub const RACE_MIN_STEPS: u64 = 2 * SAMPLE_EVERY;
+
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct BenchRequest {
     pub n: usize,
@@ -513,6 +516,13 @@ pub struct Race {
 }
 
 pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<Race> {
+    if req.steps < RACE_MIN_STEPS {
+        return Err(Error::invalid(
+            "steps",
+            req.steps,
+            format!("the race samples the stress every {SAMPLE_EVERY} steps and needs two samples for a mean with an error: give at least {RACE_MIN_STEPS} (e.g. --steps 10000)"),
+        ));
+    }
     let t0 = Instant::now();
     let mut sim = prepare_scene(req)?;
     if threads == 1 {
@@ -877,69 +887,6 @@ pub fn peak_rss_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
-/// The machine a benchmark ran on, as Linux describes it. Figures from different machines do
-/// not compare: the engine's one thread ran at about half the speed on the twenty-fifth
-/// session's Zen 1 (README, "Speed"), so every bench output names its machine.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct Machine {
-    /// The first `model name` of /proc/cpuinfo, with its `cpu family` and `model` numbers
-    /// where given (x86); None where /proc/cpuinfo has no model name.
-    pub cpu: Option<String>,
-    pub logical_cpus: usize,
-    /// CPU 0's data and unified caches from sysfs, as level and size: "L1d 32K", "L2 512K".
-    pub caches: Vec<String>,
-}
-
-impl Machine {
-    /// This machine; what Linux does not say is left out, never guessed.
-    pub fn this() -> Machine {
-        let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
-        Machine {
-            cpu: cpu_of(&info),
-            logical_cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
-            caches: (0..8).map_while(|k| cache_of(&Path::new("/sys/devices/system/cpu/cpu0/cache").join(format!("index{k}")))).flatten().collect(),
-        }
-    }
-}
-
-impl std::fmt::Display for Machine {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}, {} logical CPUs", self.cpu.as_deref().unwrap_or("CPU model not given by /proc/cpuinfo"), self.logical_cpus)?;
-        if !self.caches.is_empty() {
-            write!(f, ", caches {}", self.caches.join(", "))?;
-        }
-        Ok(())
-    }
-}
-
-/// The first model name of a /proc/cpuinfo text, with its family and model numbers.
-pub fn cpu_of(cpuinfo: &str) -> Option<String> {
-    let field = |key: &str| {
-        cpuinfo.lines().find_map(|l| {
-            let (k, v) = l.split_once(':')?;
-            (k.trim() == key).then(|| v.trim().to_string())
-        })
-    };
-    let name = field("model name")?;
-    Some(match (field("cpu family"), field("model")) {
-        (Some(family), Some(model)) => format!("{name} (family {family}, model {model})"),
-        _ => name,
-    })
-}
-
-/// One sysfs cache directory as "L<level><d for data> <size>"; Some(None) for an instruction
-/// cache, None where the directory is missing (the end of the list).
-fn cache_of(dir: &Path) -> Option<Option<String>> {
-    let read = |f: &str| std::fs::read_to_string(dir.join(f)).ok().map(|s| s.trim().to_string());
-    let (level, kind) = (read("level")?, read("type")?);
-    let size = read("size").unwrap_or_else(|| "size not given".into());
-    Some(match kind.as_str() {
-        "Instruction" => None,
-        "Data" => Some(format!("L{level}d {size}")),
-        _ => Some(format!("L{level} {size}")),
-    })
-}
-
 /// dt values of `--accuracy`.
 pub const ACCURACY_DT: [f64; 5] = [0.2, 0.1, 0.05, 0.025, 0.0125];
 
@@ -1112,15 +1059,6 @@ pub fn gas_energy_drift(dt: f64, seed: u64) -> Result<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn cpu_of_takes_the_first_model_name_with_its_family_and_model() {
-        let x86 = "processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 23\nmodel\t\t: 1\nmodel name\t: AMD EPYC\n\nprocessor\t: 1\nmodel name\t: other\n";
-        assert_eq!(cpu_of(x86).as_deref(), Some("AMD EPYC (family 23, model 1)"));
-        assert_eq!(cpu_of("model name\t: Some CPU\n").as_deref(), Some("Some CPU"));
-        // an aarch64 /proc/cpuinfo has no model name: nothing is made up
-        assert_eq!(cpu_of("processor\t: 0\nBogoMIPS\t: 50.00\nCPU part\t: 0xd0c\n"), None);
-    }
 
     fn row(n: usize, rounds: &[f64]) -> ScalingRow {
         ScalingRow { n, steps: 0, window_repeats: 1, atom_steps_per_s: 0.0, rounds_atom_steps_per_s: rounds.to_vec(), bytes_per_particle: 0.0, list_builds: 0, pairs_per_particle: 0.0, prepare_s: 0.0, window_state_hash: String::new() }

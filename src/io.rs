@@ -1,7 +1,7 @@
 //! Files: atomic writes (write to a temporary file, then rename, so a crash or a kill never
-//! leaves a half-written result), provenance (git revision), and HDF5 helpers shared by all
-//! writers. Every HDF5 output carries the seed, the resolved configuration and the git
-//! revision as root attributes.
+//! leaves a half-written result), provenance (git revision, [`Machine`]), and HDF5 helpers
+//! shared by all writers. Every HDF5 output carries the seed, the resolved configuration, the
+//! git revision and the machine as root attributes.
 
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -88,12 +88,80 @@ pub fn h5err(context: &str) -> impl Fn(hdf5::Error) -> Error + '_ {
 }
 
 /// Root attributes every output carries: seed, resolved configuration (TOML), git revision,
-/// fricjam version.
+/// fricjam version, and the machine and rayon pool size of the process that wrote the file
+/// (what its `wall_s` figures were timed on; a step uses at most N / 2000 of the pool's
+/// threads, [`crate::forces::Execution::threads_for`]).
 pub fn write_provenance(loc: &hdf5::Group, seed: u64, config_toml: &str) -> Result<()> {
     write_attr_u64(loc, "seed", seed)?;
     write_attr_str(loc, "config", config_toml)?;
     write_attr_str(loc, "git_revision", git_revision())?;
-    write_attr_str(loc, "fricjam_version", env!("CARGO_PKG_VERSION"))
+    write_attr_str(loc, "fricjam_version", env!("CARGO_PKG_VERSION"))?;
+    write_attr_str(loc, "machine", &Machine::this().to_string())?;
+    write_attr_u64(loc, "pool_threads", rayon::current_num_threads() as u64)
+}
+
+/// The machine a process runs on, as Linux describes it. Speed figures from different machines
+/// do not compare: the engine's one thread ran at about half the speed on the twenty-fifth
+/// session's Zen 1 as on the twenty-third's (README, "Speed"), so every bench output and every
+/// HDF5 output (whose points and rates carry `wall_s`) names its machine.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Machine {
+    /// The first `model name` of /proc/cpuinfo, with its `cpu family` and `model` numbers
+    /// where given (x86); None where /proc/cpuinfo has no model name.
+    pub cpu: Option<String>,
+    pub logical_cpus: usize,
+    /// CPU 0's data and unified caches from sysfs, as level and size: "L1d 32K", "L2 512K".
+    pub caches: Vec<String>,
+}
+
+impl Machine {
+    /// This machine; what Linux does not say is left out, never guessed.
+    pub fn this() -> Machine {
+        let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+        Machine {
+            cpu: cpu_of(&info),
+            logical_cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            caches: (0..8).map_while(|k| cache_of(&Path::new("/sys/devices/system/cpu/cpu0/cache").join(format!("index{k}")))).flatten().collect(),
+        }
+    }
+}
+
+impl std::fmt::Display for Machine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}, {} logical CPUs", self.cpu.as_deref().unwrap_or("CPU model not given by /proc/cpuinfo"), self.logical_cpus)?;
+        if !self.caches.is_empty() {
+            write!(f, ", caches {}", self.caches.join(", "))?;
+        }
+        Ok(())
+    }
+}
+
+/// The first model name of a /proc/cpuinfo text, with its family and model numbers.
+pub fn cpu_of(cpuinfo: &str) -> Option<String> {
+    let field = |key: &str| {
+        cpuinfo.lines().find_map(|l| {
+            let (k, v) = l.split_once(':')?;
+            (k.trim() == key).then(|| v.trim().to_string())
+        })
+    };
+    let name = field("model name")?;
+    Some(match (field("cpu family"), field("model")) {
+        (Some(family), Some(model)) => format!("{name} (family {family}, model {model})"),
+        _ => name,
+    })
+}
+
+/// One sysfs cache directory as "L<level><d for data> <size>"; Some(None) for an instruction
+/// cache, None where the directory is missing (the end of the list).
+fn cache_of(dir: &Path) -> Option<Option<String>> {
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).ok().map(|s| s.trim().to_string());
+    let (level, kind) = (read("level")?, read("type")?);
+    let size = read("size").unwrap_or_else(|| "size not given".into());
+    Some(match kind.as_str() {
+        "Instruction" => None,
+        "Data" => Some(format!("L{level}d {size}")),
+        _ => Some(format!("L{level} {size}")),
+    })
 }
 
 pub fn write_attr_str(loc: &hdf5::Group, name: &str, value: &str) -> Result<()> {
@@ -156,4 +224,18 @@ pub fn read_attr_f64(loc: &hdf5::Group, name: &str, file: &Path) -> Result<f64> 
 
 pub fn read_attr_u64(loc: &hdf5::Group, name: &str, file: &Path) -> Result<u64> {
     read_attr_scalar(loc, name, file)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cpu_of_takes_the_first_model_name_with_its_family_and_model() {
+        let x86 = "processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 23\nmodel\t\t: 1\nmodel name\t: AMD EPYC\n\nprocessor\t: 1\nmodel name\t: other\n";
+        assert_eq!(cpu_of(x86).as_deref(), Some("AMD EPYC (family 23, model 1)"));
+        assert_eq!(cpu_of("model name\t: Some CPU\n").as_deref(), Some("Some CPU"));
+        // an aarch64 /proc/cpuinfo has no model name: nothing is made up
+        assert_eq!(cpu_of("processor\t: 0\nBogoMIPS\t: 50.00\nCPU part\t: 0xd0c\n"), None);
+    }
 }

@@ -19,6 +19,8 @@ fn bad_arguments_exit_2_naming_the_argument() {
         (&["--dt", "0"][..], "dt"),
         (&["--dt", "0.3"][..], "dt"),
         (&["--steps", "0"][..], "steps"),
+        // the race needs two stress samples (one every 100 steps) for a mean with an error
+        (&["--steps", "199"][..], "steps"),
         (&["--threads", "0"][..], "threads"),
         (&["--mu", "-1"][..], "mu"),
         (&["--skin", "0"][..], "skin"),
@@ -26,9 +28,9 @@ fn bad_arguments_exit_2_naming_the_argument() {
         (&["--walls", "nan"][..], "walls"),
     ] {
         let base: &[&str] = match name {
-            "n" => &["--steps", "1"],
+            "n" => &["--steps", "200"],
             "steps" => &["--n", "64"],
-            _ => &["--n", "64", "--steps", "1"],
+            _ => &["--n", "64", "--steps", "200"],
         };
         let (code, err) = bench(&[base, args].concat());
         assert_eq!(code, 2, "{args:?}: {err}");

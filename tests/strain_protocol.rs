@@ -84,6 +84,9 @@ fn results_file_has_the_documented_layout_and_provenance() {
     for attr in ["seed", "config", "git_revision", "phi"] {
         assert!(f.attr(attr).is_ok(), "missing attribute {attr}");
     }
+    // the machine and pool its wall times were taken on, as `fricjam bench` names them
+    assert_eq!(fricjam::io::read_attr_str(&f, "machine", &path).unwrap(), fricjam::io::Machine::this().to_string());
+    assert_eq!(fricjam::io::read_attr_u64(&f, "pool_threads", &path).unwrap(), rayon::current_num_threads() as u64);
     for ds in ["gamma_dot", "sigma", "sigma_sem", "pressure", "z", "sliding_fraction"] {
         assert_eq!(f.dataset(&format!("flow_curve/down/{ds}")).unwrap().size(), 2);
         assert_eq!(f.dataset(&format!("flow_curve/up/{ds}")).unwrap().size(), 1);
@@ -120,6 +123,8 @@ assert d["gamma_dot"].shape == (2,), d["gamma_dot"].shape
 assert np.all(d["sigma"][...] > 0)
 assert f.attrs["seed"] == 3
 assert "kind" in f.attrs["config"]
+assert isinstance(f.attrs["machine"], str) and "logical CPUs" in f.attrs["machine"], f.attrs["machine"]
+assert f.attrs["pool_threads"] >= 1
 ts = f["timeseries"]
 print(len(ts), float(d["gamma_dot"][0]), float(f.attrs["phi"]))
 "#;

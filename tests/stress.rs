@@ -386,7 +386,7 @@ fn small_run_summary_snapshot() {
     insta::assert_snapshot!("stress_small_run_summary", summary_text(&r));
     // every output carries the provenance
     let f = hdf5::File::open(dir.path().join("points").join("phi_0.7975_sigma_1.000e-4_s0.h5")).unwrap();
-    for a in ["seed", "config", "git_revision", "point_key"] {
+    for a in ["seed", "config", "git_revision", "machine", "pool_threads", "point_key"] {
         assert!(f.attr(a).is_ok(), "attribute {a} missing");
     }
     let g = f.group("phi_0.7975_sigma_1.000e-4_s0").unwrap();
@@ -451,7 +451,7 @@ fn a_failed_point_is_recorded_and_the_sweep_goes_on() {
     // its file carries the provenance, the message and the series up to the failure
     let spec = small_sweep(&p).points().remove(1);
     let file = hdf5::File::open(dir.path().join("points").join(spec.failure_file_name())).unwrap();
-    for a in ["seed", "config", "git_revision", "point_key"] {
+    for a in ["seed", "config", "git_revision", "machine", "pool_threads", "point_key"] {
         assert!(file.attr(a).is_ok(), "attribute {a} missing");
     }
     let g = file.group(&spec.group_name()).unwrap();

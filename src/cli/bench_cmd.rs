@@ -70,7 +70,7 @@ pub fn run(a: BenchArgs) -> crate::Result<()> {
         .build()
         .map_err(|e| Error::Other(format!("thread pool: {e}")))?;
     if !a.json {
-        println!("machine: {}", bench::Machine::this());
+        println!("machine: {}", crate::io::Machine::this());
     }
     pool.install(|| {
         if let Some(sigma) = a.walls {
@@ -228,7 +228,7 @@ fn print_json_with_provenance<T: serde::Serialize>(v: &T, req: &BenchRequest) ->
     if let Some(map) = out.as_object_mut() {
         map.insert("request".into(), serde_json::to_value(req).map_err(|e| Error::Other(e.to_string()))?);
         map.insert("git_revision".into(), crate::io::git_revision().into());
-        map.insert("machine".into(), serde_json::to_value(bench::Machine::this()).map_err(|e| Error::Other(e.to_string()))?);
+        map.insert("machine".into(), serde_json::to_value(crate::io::Machine::this()).map_err(|e| Error::Other(e.to_string()))?);
     }
     super::print_json(&out)
 }
