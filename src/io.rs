@@ -115,14 +115,18 @@ pub struct Machine {
 }
 
 impl Machine {
-    /// This machine; what Linux does not say is left out, never guessed.
-    pub fn this() -> Machine {
-        let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
-        Machine {
-            cpu: cpu_of(&info),
-            logical_cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
-            caches: (0..8).map_while(|k| cache_of(&Path::new("/sys/devices/system/cpu/cpu0/cache").join(format!("index{k}")))).flatten().collect(),
-        }
+    /// This machine, read once a process (every output file names it); what Linux does not
+    /// say is left out, never guessed.
+    pub fn this() -> &'static Machine {
+        static THIS: std::sync::OnceLock<Machine> = std::sync::OnceLock::new();
+        THIS.get_or_init(|| {
+            let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+            Machine {
+                cpu: cpu_of(&info),
+                logical_cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
+                caches: (0..8).map_while(|k| cache_of(&Path::new("/sys/devices/system/cpu/cpu0/cache").join(format!("index{k}")))).flatten().collect(),
+            }
+        })
     }
 }
 
