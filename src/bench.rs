@@ -102,6 +102,9 @@ pub struct EngineRun {
     /// FNV-1a hash of the final positions, velocities, spins, forces and ids: equal hashes
     /// for different thread counts show the runs are bit-identical.
     pub state_hash: String,
+    /// Each thread's busy and waiting microseconds a step inside the run's parallel regions
+    /// ([`crate::team::ThreadAccount`]; the list builds and samples between them not counted).
+    pub thread_busy_wait_us_per_step: Option<Vec<[f64; 2]>>,
 }
 
 /// Run `steps` steps, sampling sigma every [`SAMPLE_EVERY`] steps; the wall time includes
@@ -123,11 +126,13 @@ struct Tally {
     cpu_s: f64,
     sigma: Vec<f64>,
     builds0: u64,
+    account0: crate::team::ThreadAccount,
 }
 
 impl Tally {
     fn new(sim: &Simulation, steps: u64) -> Self {
-        Tally { steps: 0, wall_s: 0.0, cpu_s: 0.0, sigma: Vec::with_capacity((steps / SAMPLE_EVERY) as usize + 1), builds0: sim.list.builds }
+        let account0 = sim.list.work.cut.account.clone();
+        Tally { steps: 0, wall_s: 0.0, cpu_s: 0.0, sigma: Vec::with_capacity((steps / SAMPLE_EVERY) as usize + 1), builds0: sim.list.builds, account0 }
     }
 
     /// Run `steps` more steps, timed.
@@ -158,6 +163,7 @@ impl Tally {
             list_builds: sim.list.builds - self.builds0,
             pairs_listed: sim.list.len(),
             state_hash: state_hash(sim),
+            thread_busy_wait_us_per_step: sim.list.work.cut.account.per_step_since(&self.account0),
         }
     }
 }
@@ -512,6 +518,11 @@ pub struct Race {
     /// Each thread's first particle, then N, in the threaded run's last region: the cut follows
     /// the threads' measured speeds ([`crate::team::ThreadCut`]).
     pub engine_thread_cut: Vec<usize>,
+    /// Each thread's `[busy, waiting]` microseconds a step inside the engine's parallel regions
+    /// (the list builds and samples between them not counted), and the one-thread run's busy
+    /// microseconds a step: where the threads' speed-up goes.
+    pub engine_thread_busy_wait_us_per_step: Option<Vec<[f64; 2]>>,
+    pub engine_1thread_busy_us_per_step: Option<f64>,
     pub prepare_s: f64,
 }
 
@@ -552,6 +563,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
     drop(scene);
     let lammps: Vec<LammpsPair> = before.into_iter().filter_map(|b| after.iter().find(|a| a.ranks == b.ranks).map(|a| LammpsPair::of(b, a))).collect();
     let (single, probes) = single.unzip();
+    let one_busy = single.as_ref().and_then(|s| s.thread_busy_wait_us_per_step.as_ref()).and_then(|t| t.first()).map(|t| t[0]);
     let (machine, copies, copies_in_turns, by_turns) = match probes {
         Some((m, c, ct, t)) => (Some(m), Some(c), Some(ct), t),
         None => (None, None, None, Vec::new()),
@@ -589,6 +601,8 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         copies_thread_speedup: copies,
         copies_in_turns_thread_speedup: copies_in_turns,
         engine_thread_cut: sim.list.work.cut.starts().to_vec(),
+        engine_thread_busy_wait_us_per_step: e.thread_busy_wait_us_per_step.clone(),
+        engine_1thread_busy_us_per_step: one_busy,
         prepare_s,
     })
 }

@@ -99,6 +99,43 @@ pub struct ThreadCut {
     steps: u64,
     /// How the cut is made.
     pub mode: CutMode,
+    /// Where the regions' time went, thread by thread, since the simulation was made.
+    pub account: ThreadAccount,
+}
+
+/// Each thread's busy seconds (its region time less its waits) and waiting seconds (for the
+/// other threads: the barrier, the pass signals), summed over the regions run so far, and their
+/// steps; started anew when the thread count changes. `fricjam bench` reports it per step, so
+/// that a threaded run's loss splits into the threads' waits and their own time.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ThreadAccount {
+    pub busy_s: Vec<f64>,
+    pub wait_s: Vec<f64>,
+    pub steps: u64,
+    /// How many times it started anew.
+    pub restarts: u64,
+}
+
+impl ThreadAccount {
+    fn add(&mut self, busy_s: &[f64], wait_s: &[f64], steps: u64) {
+        if self.busy_s.len() != busy_s.len() {
+            let restarts = self.restarts + 1;
+            *self = ThreadAccount { busy_s: vec![0.0; busy_s.len()], wait_s: vec![0.0; busy_s.len()], steps: 0, restarts };
+        }
+        self.busy_s.iter_mut().zip(busy_s).for_each(|(total, b)| *total += b);
+        self.wait_s.iter_mut().zip(wait_s).for_each(|(total, w)| *total += w);
+        self.steps += steps;
+    }
+
+    /// Each thread's `[busy, waiting]` microseconds a step since `earlier` (an earlier copy of
+    /// this account); `None` if it started anew since or no step ran.
+    pub fn per_step_since(&self, earlier: &ThreadAccount) -> Option<Vec<[f64; 2]>> {
+        let earlier = if earlier.restarts == self.restarts { earlier } else if earlier.restarts + 1 == self.restarts && earlier.busy_s.is_empty() { &ThreadAccount::default() } else { return None };
+        let steps = self.steps.checked_sub(earlier.steps).filter(|&s| s > 0)?;
+        let before = |v: &[f64], t: usize| v.get(t).copied().unwrap_or(0.0);
+        let us = |now: f64, then: f64| (now - then) * 1e6 / steps as f64;
+        Some((0..self.busy_s.len()).map(|t| [us(self.busy_s[t], before(&earlier.busy_s, t)), us(self.wait_s[t], before(&earlier.wait_s, t))]).collect())
+    }
 }
 
 /// How [`ThreadCut`] cuts.
@@ -441,7 +478,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     type Pairs<'a> = (std::ops::Range<usize>, &'a mut [[f64; 2]], &'a mut [PairOutput], &'a [[u32; 2]]);
     type Contact<'a> = (CandidatePairs, &'a mut [f64], &'a mut [f64]);
     type Wall = (Option<TopWall>, Vec<[f64; 2]>);
-    let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs, (mut candidates, xs, ys): Contact| -> (Region, CandidatePairs, Option<f64>, Wall, f64) {
+    let worker = |k: usize, mut piece: ParticlePiece, (range, springs, record, code): Pairs, (mut candidates, xs, ys): Contact| -> (Region, CandidatePairs, Option<f64>, Wall, [f64; 2]) {
         let _guard = PoisonOnPanic(&barrier);
         // the top wall (every thread advances its own copy alike) and this piece's disks of it
         let mut top = wall_start;
@@ -655,19 +692,21 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         };
         candidates.store_springs(springs);
         let busy_s = clock.elapsed().saturating_sub(waits.0).as_secs_f64();
-        (region, candidates, offset_s, (top, trace), busy_s)
+        (region, candidates, offset_s, (top, trace), [busy_s, waits.0.as_secs_f64()])
     };
 
     let args: Vec<_> = particle_pieces.into_iter().zip(pair_pieces).zip(contact_pieces).map(|((piece, pairs), cand)| (piece, pairs, cand)).collect();
     let mut results = on_threads(args, &|k, (piece, pairs, cand)| worker(k, piece, pairs, cand)).into_iter();
-    let Some((result, my_list, offset, (top, trace), my_busy_s)) = results.next() else { unreachable!("at least one piece per thread") };
-    let (mut lists, mut busy_s) = (vec![my_list], vec![my_busy_s]);
-    for (theirs, list, _, their_wall, their_busy_s) in results {
+    let Some((result, my_list, offset, (top, trace), [my_busy_s, my_wait_s])) = results.next() else { unreachable!("at least one piece per thread") };
+    let (mut lists, mut busy_s, mut wait_s) = (vec![my_list], vec![my_busy_s], vec![my_wait_s]);
+    for (theirs, list, _, their_wall, [their_busy_s, their_wait_s]) in results {
         debug_assert_eq!((theirs.steps, theirs.exit, their_wall.0), (result.steps, result.exit, top));
         lists.push(list);
         busy_s.push(their_busy_s);
+        wait_s.push(their_wait_s);
     }
     work.cut.record(&busy_s, result.steps);
+    work.cut.account.add(&busy_s, &wait_s, result.steps);
     if let (Some((w, t)), Some(top)) = (wall, top) {
         *w = top;
         t.extend(trace);
@@ -962,6 +1001,25 @@ mod tests {
         cut.mode = CutMode::Even;
         cut.record(&[1.0, 3.0], 1000);
         assert_eq!(cut.starts_for(8000, 2, 4), vec![0, 4000, 8000]);
+    }
+
+    #[test]
+    fn an_account_gives_the_time_a_step_since_an_earlier_copy_and_starts_anew_with_the_threads() {
+        let mut a = ThreadAccount::default();
+        let fresh = a.clone();
+        a.add(&[1.0, 2.0], &[0.5, 0.25], 1000);
+        // busy and waiting microseconds a step, thread by thread (round-off only)
+        let close = |x: &[[f64; 2]], y: &[[f64; 2]]| x.len() == y.len() && x.iter().zip(y).all(|(p, q)| (p[0] - q[0]).abs() < 1e-9 && (p[1] - q[1]).abs() < 1e-9);
+        assert!(close(&a.per_step_since(&fresh).unwrap(), &[[1000.0, 500.0], [2000.0, 250.0]]));
+        let mid = a.clone();
+        a.add(&[3.0, 1.0], &[0.0, 1.0], 500);
+        assert!(close(&a.per_step_since(&mid).unwrap(), &[[6000.0, 0.0], [2000.0, 2000.0]]));
+        // no step since: nothing to say
+        assert_eq!(a.per_step_since(&a.clone()), None);
+        // another thread count starts anew: the earlier copy no longer applies
+        a.add(&[1.0, 1.0, 1.0], &[0.0, 0.0, 0.0], 100);
+        assert_eq!(a.per_step_since(&mid), None);
+        assert_eq!(a.busy_s.len(), 3);
     }
 
     #[test]

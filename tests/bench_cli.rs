@@ -149,6 +149,18 @@ fn threaded_race_also_runs_one_thread_in_turns_and_both_end_in_the_same_state() 
     assert_eq!(by_turns.len(), 2);
     let (lo, hi) = by_turns.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
     assert!(lo > 0.0 && lo <= speedup * (1.0 + 1e-12) && speedup <= hi * (1.0 + 1e-12), "{speedup} outside {by_turns:?}");
+    // where the threads' time went: busy and waiting a step, each thread; inside the regions,
+    // so together at most the run's wall time a step (the same clock)
+    // a step's wall time in us: N over the atom-steps a second
+    let wall_us = |key: &str| 4000.0 / v[key].as_f64().unwrap() * 1e6;
+    let threads: Vec<Vec<f64>> = v["engine_thread_busy_wait_us_per_step"].as_array().unwrap().iter().map(|t| t.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
+    assert_eq!(threads.len(), 2);
+    for t in &threads {
+        assert!(t.len() == 2 && t[0] > 0.0 && t[1] >= 0.0, "{threads:?}");
+        assert!(t[0] + t[1] <= wall_us("engine_atom_steps_per_s") * (1.0 + 1e-9), "{threads:?} beyond the wall time");
+    }
+    let one = v["engine_1thread_busy_us_per_step"].as_f64().unwrap();
+    assert!(one > 0.0 && one <= wall_us("engine_1thread_atom_steps_per_s") * (1.0 + 1e-9), "one thread busy {one}");
     // the threaded run's cut: each thread's first particle, then N, ascending
     let cut: Vec<u64> = v["engine_thread_cut"].as_array().unwrap().iter().map(|c| c.as_u64().unwrap()).collect();
     assert!(cut.len() == 3 && cut[0] == 0 && cut[0] < cut[1] && cut[1] < cut[2] && cut[2] == 4000, "cut {cut:?}");

@@ -113,6 +113,15 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
             println!("  in each pair of turns ({} pairs): least {lo:.2}, median {mid:.2}, most {hi:.2}", r.thread_speedup_by_turns.len());
         }
         println!("the threads' first particles at the end (the cut follows their measured speeds): {:?}", r.engine_thread_cut);
+        if let (Some(threads), Some(one)) = (&r.engine_thread_busy_wait_us_per_step, r.engine_1thread_busy_us_per_step) {
+            let each: Vec<String> = threads.iter().enumerate().map(|(t, [busy, wait])| format!("thread {t} busy {busy:.1} us, waiting {wait:.1} us")).collect();
+            println!("inside the parallel regions, per step: {}; one thread busy {one:.1} us", each.join("; "));
+            let busy: f64 = threads.iter().map(|t| t[0]).sum();
+            let region: f64 = threads.iter().map(|t| t[0] + t[1]).sum();
+            let waits = 100.0 * threads.iter().map(|t| t[1]).sum::<f64>() / region;
+            let copies = r.copies_in_turns_thread_speedup.map_or(String::new(), |c| format!(" (the copies in turns: {:.2}, {} over their speed-up)", r.threads as f64 / c, r.threads));
+            println!("  the threads' busy time together over one thread's: {:.2}{copies}; their waits: {waits:.1} % of their region time", busy / one);
+        }
         if let Some(m) = r.machine_thread_speedup {
             println!("the machine's own {} threads over 1 on independent arithmetic, probed after each pair of turns: {m:.2}", r.threads);
         }
