@@ -396,6 +396,10 @@ pub struct CandidatePairs {
     crossing: Vec<u32>,
     /// Whether `code` holds the candidates' halo codes (the last choice had them).
     coded: bool,
+    /// The longest run of the candidates before `crossing_from` none of which has a halo slot
+    /// (empty without codes): the pass leaves their codes out, so that each of their blocks
+    /// scatters straight without looking at the codes (the same sums).
+    slot_free: std::ops::Range<usize>,
     pub index: Vec<u32>,
     pub i: Vec<u32>,
     pub j: Vec<u32>,
@@ -414,6 +418,11 @@ impl CandidatePairs {
     /// Where the candidates that cross to a higher piece begin (they run to [`CandidatePairs::len`]).
     pub fn crossing_from(&self) -> usize {
         self.crossing_from
+    }
+
+    /// The longest run of candidates without a halo slot ([`CandidatePairs::slot_free`]'s field).
+    pub fn slot_free(&self) -> std::ops::Range<usize> {
+        self.slot_free.clone()
     }
 
     /// Room for `k` entries in every array (`code` only `with_code`).
@@ -683,6 +692,42 @@ pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::
     }
     out.crossing = crossing;
     (out.len, out.coded) = (len, with_code);
+    out.slot_free = if with_code { longest_slot_free(&out.code[..out.crossing_from]) } else { 0..0 };
+}
+
+/// The longest run of `code` with no halo slot on either side.
+fn longest_slot_free(code: &[[u32; 2]]) -> std::ops::Range<usize> {
+    let (mut best, mut from) = (0..0, 0);
+    for (q, c) in code.iter().enumerate() {
+        if (c[0] | c[1]) & SLOT != 0 {
+            if q - from > best.len() {
+                best = from..q;
+            }
+            from = q + 1;
+        }
+    }
+    if code.len().saturating_sub(from) > best.len() {
+        best = from..code.len();
+    }
+    best
+}
+
+/// `pairs[start..end]` in up to three parts for `pass`, the part inside `free` (no pair with a
+/// halo slot) with its codes left out: its blocks then scatter straight, which is the same
+/// arithmetic as through the codes.
+pub fn by_slot_free<'a>(pairs: &PairSet<'a, i8>, start: usize, end: usize, free: &std::ops::Range<usize>, mut pass: impl FnMut(PairSet<'a, i8>, std::ops::Range<usize>)) {
+    let (a, b) = (free.start.clamp(start, end), free.end.clamp(start, end));
+    if a >= b {
+        pass(pairs.block(start, end), start..end);
+        return;
+    }
+    if start < a {
+        pass(pairs.block(start, a), start..a);
+    }
+    pass(PairSet { code: &[], ..pairs.block(a, b) }, a..b);
+    if b < end {
+        pass(pairs.block(b, end), b..end);
+    }
 }
 
 /// The list's pairs of a choice ([`contact_candidates`]), and their halo codes (or none).
@@ -1655,6 +1700,36 @@ mod tests {
             assert!(count(&|u| generic.touching[u] && !generic.check[u]) > 0, "no sticking pair");
             assert!(count(&|u| !generic.touching[u]) > 0, "no pair apart");
             assert!(count(&|u| generic.check[u]) > 0, "no pair flagged for the exact kernel");
+        }
+    }
+
+    /// The pass leaves the codes out of the longest run of candidates without a halo slot and
+    /// keeps them everywhere else: the parts cover the range once, in order, and only the run
+    /// inside it goes without codes.
+    #[test]
+    fn the_slot_free_run_is_the_longest_and_only_it_goes_without_codes() {
+        let slot = |s: u32| SLOT | s;
+        // slots at 0, 3 and 9 (either side); the longest run without is 4..9
+        let code: Vec<[u32; 2]> = (0..12u32).map(|q| match q { 0 => [slot(0), 1], 3 => [2, slot(1)], 9 => [slot(2), slot(3)], _ => [q, q + 1] }).collect();
+        assert_eq!(longest_slot_free(&code), 4..9);
+        assert_eq!(longest_slot_free(&code[..3]), 1..3);
+        assert_eq!(longest_slot_free(&[]), 0..0);
+        assert_eq!(longest_slot_free(&code[3..4]), 0..0);
+        let i: Vec<u32> = (0..12).collect();
+        let images = vec![0i8; 12];
+        let pairs = PairSet { i: &i, j: &i, image_x: &images, image_y: &images, code: &code, index: None };
+        for (start, end) in [(0, 12), (5, 7), (0, 5), (8, 12), (9, 12), (0, 0)] {
+            let mut parts = Vec::new();
+            by_slot_free(&pairs, start, end, &(4..9), |set, r| {
+                assert_eq!(set.len(), r.len());
+                assert_eq!(set.i.first().copied(), i.get(r.start).copied().filter(|_| !r.is_empty()));
+                parts.push((r, set.code.is_empty()));
+            });
+            let covered: Vec<usize> = parts.iter().flat_map(|(r, _)| r.clone()).collect();
+            assert_eq!(covered, (start..end).collect::<Vec<_>>(), "{start}..{end}: {parts:?}");
+            for (r, uncoded) in parts.iter().filter(|(r, _)| !r.is_empty()) {
+                assert_eq!(*uncoded, r.start >= 4 && r.end <= 9, "{start}..{end}: {parts:?}");
+            }
         }
     }
 

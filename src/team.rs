@@ -591,6 +591,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             };
             // the candidates crossing to a higher piece come last; the pass does them first
             let crossing = candidates.crossing_from();
+            let candidates_free = candidates.slot_free();
             let (pairs, candidate_springs) = candidates.pairs_and_springs();
             let all = pairs.len();
             if let (false, None, Some(_), Some(o), true) = (last, top.as_ref(), piece_reference, offset_s, sweep_close) {
@@ -611,7 +612,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 let mut start = 0;
                 loop {
                     let end = count.min(start + SWEEP_PAIRS);
-                    forces::pair_piece_in(&ctx, kin, &pairs.block(start, end), &mut candidate_springs[start..end], &mut piece.accumulator(slots), &mut [], &mut scratch);
+                    let mut acc = piece.accumulator(slots);
+                    forces::by_slot_free(&pairs, start, end, &candidates_free, |set, r| forces::pair_piece_in(&ctx, kin, &set, &mut candidate_springs[r], &mut acc, &mut [], &mut scratch));
                     // pairs run in order of i, and j > i: the particles before the next pair's
                     // i have all their pairs done
                     let complete = if end < count { pairs.i[end] as usize - piece.base } else { piece.len() };
@@ -647,12 +649,13 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             // halfway, the lower threads have mostly done their crossing pairs: this piece's
             // halo lines can come over while the second half runs
             let half = if k > 0 && top.is_none() { crossing / 2 } else { 0 };
-            let (first, second) = candidate_springs[..crossing].split_at_mut(half);
-            forces::pair_piece(&ctx, kin, &pairs.block(0, half), first, &mut acc, record);
+            let free = candidates_free.clone();
+            let mut pass = |set: forces::PairSet<i8>, r: std::ops::Range<usize>| forces::pair_piece(&ctx, kin, &set, &mut candidate_springs[r], &mut acc, record);
+            forces::by_slot_free(&pairs, 0, half, &free, &mut pass);
             if half > 0 && signals.below_done(k, passes + 1) {
-                ParticlePiece::prefetch_halo(mine, halo_start, halo_particles, slots, kin);
+                ParticlePiece::prefetch_halo(mine.clone(), halo_start, halo_particles, slots, kin);
             }
-            forces::pair_piece(&ctx, kin, &pairs.block(half, crossing), second, &mut acc, record);
+            forces::by_slot_free(&pairs, half, crossing, &free, &mut pass);
             passes += 1;
             if top.is_some() {
                 // the wall's force sums every thread's cross pairs
