@@ -130,7 +130,13 @@ impl ThreadAccount {
     /// Each thread's `[busy, waiting]` microseconds a step since `earlier` (an earlier copy of
     /// this account); `None` if it started anew since or no step ran.
     pub fn per_step_since(&self, earlier: &ThreadAccount) -> Option<Vec<[f64; 2]>> {
-        let earlier = if earlier.restarts == self.restarts { earlier } else if earlier.restarts + 1 == self.restarts && earlier.busy_s.is_empty() { &ThreadAccount::default() } else { return None };
+        // a copy taken before the first region counts from zero
+        let fresh = ThreadAccount::default();
+        let earlier = match self.restarts.checked_sub(earlier.restarts) {
+            Some(0) => earlier,
+            Some(1) if earlier.busy_s.is_empty() => &fresh,
+            _ => return None,
+        };
         let steps = self.steps.checked_sub(earlier.steps).filter(|&s| s > 0)?;
         let before = |v: &[f64], t: usize| v.get(t).copied().unwrap_or(0.0);
         let us = |now: f64, then: f64| (now - then) * 1e6 / steps as f64;
@@ -649,13 +655,12 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             // halfway, the lower threads have mostly done their crossing pairs: this piece's
             // halo lines can come over while the second half runs
             let half = if k > 0 && top.is_none() { crossing / 2 } else { 0 };
-            let free = candidates_free.clone();
             let mut pass = |set: forces::PairSet<i8>, r: std::ops::Range<usize>| forces::pair_piece(&ctx, kin, &set, &mut candidate_springs[r], &mut acc, record);
-            forces::by_slot_free(&pairs, 0, half, &free, &mut pass);
+            forces::by_slot_free(&pairs, 0, half, &candidates_free, &mut pass);
             if half > 0 && signals.below_done(k, passes + 1) {
-                ParticlePiece::prefetch_halo(mine.clone(), halo_start, halo_particles, slots, kin);
+                ParticlePiece::prefetch_halo(mine, halo_start, halo_particles, slots, kin);
             }
-            forces::by_slot_free(&pairs, half, crossing, &free, &mut pass);
+            forces::by_slot_free(&pairs, half, crossing, &candidates_free, &mut pass);
             passes += 1;
             if top.is_some() {
                 // the wall's force sums every thread's cross pairs

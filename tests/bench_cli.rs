@@ -150,8 +150,7 @@ fn threaded_race_also_runs_one_thread_in_turns_and_both_end_in_the_same_state() 
     let (lo, hi) = by_turns.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
     assert!(lo > 0.0 && lo <= speedup * (1.0 + 1e-12) && speedup <= hi * (1.0 + 1e-12), "{speedup} outside {by_turns:?}");
     // where the threads' time went: busy and waiting a step, each thread; inside the regions,
-    // so together at most the run's wall time a step (the same clock)
-    // a step's wall time in us: N over the atom-steps a second
+    // so together at most the run's wall time a step (the same clock), N over the atom-steps a second
     let wall_us = |key: &str| 4000.0 / v[key].as_f64().unwrap() * 1e6;
     let threads: Vec<Vec<f64>> = v["engine_thread_busy_wait_us_per_step"].as_array().unwrap().iter().map(|t| t.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
     assert_eq!(threads.len(), 2);
