@@ -478,7 +478,27 @@ impl CandidatePairs {
 pub const BLOCK: usize = 64;
 const _: () = assert!(BLOCK <= 64, "a block's flags are the bits of a u64");
 
-/// Stack arrays of one block: inputs and results.
+/// A cache line on the stack: one in a function's frame ([`align_frame!`]) makes the compiler
+/// align the frame to 64 bytes, and with it every 256-bit spill slot to 32.
+#[repr(C, align(64))]
+pub(crate) struct FrameAnchor(pub(crate) u8);
+
+/// Aligns the calling function's stack frame to a cache line, so that its 256-bit register
+/// spills never straddle two lines, whatever the depth it is called at. Without it the kept
+/// helper thread's pair pass ran slower than the calling thread's: a load from a spill slot
+/// that a line-crossing store had just written waited for the store (docs/speed-log.md,
+/// twenty-ninth session).
+macro_rules! align_frame {
+    () => {
+        let anchor = $crate::forces::FrameAnchor(0);
+        std::hint::black_box(&anchor);
+    };
+}
+pub(crate) use align_frame;
+
+/// Stack arrays of one block: inputs and results, each array on cache lines of its own, so that
+/// the register groups' 256-bit loads and stores of four pairs never straddle two lines.
+#[repr(C, align(64))]
 pub struct Block {
     dx: [f64; BLOCK],
     dy: [f64; BLOCK],
@@ -822,6 +842,7 @@ pub fn pair_piece<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &Pai
 
 /// [`pair_piece`] with the caller's scratch block, for a pass that goes in many short calls.
 pub fn pair_piece_in<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &PairSet<T>, springs: &mut [[f64; 2]], acc: &mut Accumulator, record: &mut [PairOutput], b: &mut Block) {
+    align_frame!();
     let count = pairs.len();
     let springs = &mut springs[..count];
     let recording = !record.is_empty();

@@ -128,6 +128,7 @@ const CLOSE_STRETCH: usize = 256;
 /// pass completes them ([`crate::team`]); the flag and the maxima of the ranges combine by
 /// `&&` and `max`, so any cut gives the bits of one call on the whole piece.
 pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64], &[f64], f64), (xs, ys, strains): (&[f64], &[f64], f64), kin: &[Kinematics], range: std::ops::Range<usize>) -> (bool, Displacements) {
+    crate::forces::align_frame!();
     let k = p.len();
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
     let (fx, fy, tq) = (&mut p.fx[..k], &mut p.fy[..k], &mut p.torque[..k]);

@@ -28,11 +28,12 @@
 //! thread that runs ahead into its close does not overwrite what a slower one is still reading. With a top wall, whose force sums every thread's cross pairs, a full
 //! barrier follows the pair pass.
 //!
-//! A piece of at least [`CLOSE_IN_SWEEP_FROM`] particles (more than a core's L2 holds) does
-//! pass 2 for its interior particles inside pass 1: the pairs run in order of i and always have
-//! j > i, so a particle before the next pair's i has all its forces, and is closed and opened
-//! while its data is still in cache; its halo particles follow the pass signals. Other threads
-//! read only halo records, so moving an interior particle early is not visible to them.
+//! A piece of at least `Simulation::close_in_sweep_from` particles (none by default:
+//! [`CLOSE_IN_SWEEP_FROM`]) does pass 2 for its interior particles inside pass 1: the pairs run
+//! in order of i and always have j > i, so a particle before the next pair's i has all its
+//! forces, and is closed and opened while its data is still in cache; its halo particles follow
+//! the pass signals. Other threads read only halo records, so moving an interior particle early
+//! is not visible to them.
 //!
 //! Every pair and particle is computed by the same arithmetic whoever owns it, so the result
 //! is bit-identical for any thread count. A region ends when its steps are done, when the
@@ -648,14 +649,14 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             let mine = piece.base..piece.base + piece.len();
             let mut acc = piece.accumulator(slots);
             acc.wall = tap;
-            forces::pair_piece(&ctx, kin, &pairs.block(crossing, all), &mut candidate_springs[crossing..], &mut acc, &mut *record);
+            forces::pair_piece_in(&ctx, kin, &pairs.block(crossing, all), &mut candidate_springs[crossing..], &mut acc, &mut *record, &mut scratch);
             if top.is_none() {
                 signals.crossing_done(k, passes + 1);
             }
             // halfway, the lower threads have mostly done their crossing pairs: this piece's
             // halo lines can come over while the second half runs
             let half = if k > 0 && top.is_none() { crossing / 2 } else { 0 };
-            let mut pass = |set: forces::PairSet<i8>, r: std::ops::Range<usize>| forces::pair_piece(&ctx, kin, &set, &mut candidate_springs[r], &mut acc, record);
+            let mut pass = |set: forces::PairSet<i8>, r: std::ops::Range<usize>| forces::pair_piece_in(&ctx, kin, &set, &mut candidate_springs[r], &mut acc, record, &mut scratch);
             forces::by_slot_free(&pairs, 0, half, &candidates_free, &mut pass);
             if half > 0 && signals.below_done(k, passes + 1) {
                 ParticlePiece::prefetch_halo(mine, halo_start, halo_particles, slots, kin);
@@ -840,11 +841,14 @@ fn spin_recv_or_end<T>(r: &std::sync::mpsc::Receiver<T>) -> Option<T> {
 
 /// Pieces of at least this many particles close each step's particles in its pair pass, as
 /// soon as their pairs are done (while their forces and records are in cache), instead of in a
-/// pass of their own; the bits are the same. Measured on the development machine (2 MiB L2 per
-/// core), speed with it over speed without, 1 thread, tiled sheared scenes (`examples`-style
-/// A/B runs in turns, best of 4-6): 0.97-0.98 at 8000 particles, 1.09-1.11 at 32000, 1.18-1.23
-/// at 512000. A piece of 16000 particles has about 4 MiB of per-step data, twice the L2.
-pub const CLOSE_IN_SWEEP_FROM: usize = 16_000;
+/// pass of their own; the bits are the same. Off by default (no piece is this large). On the
+/// machine it was made for (2 MiB L2 a core, sixth session) it gained 1.09-1.11x at 32000
+/// particles and 1.18-1.23x at 512000 on one thread; on the Zen 3 machine of the twenty-ninth
+/// session (512 KiB L2), once the pass's stack frames were aligned (`forces::align_frame!`), it
+/// was slower at every size, one thread and two, in turns in one process: 0.96-0.98 at 8000,
+/// 0.93-0.95 at 32000, 0.93 at 512000 on one thread (docs/speed-log.md). Set
+/// [`crate::simulation::Simulation::close_in_sweep_from`] to use it.
+pub const CLOSE_IN_SWEEP_FROM: usize = usize::MAX;
 
 /// Pairs of a pair pass between two looks at which particles it has completed.
 const SWEEP_PAIRS: usize = 4 * forces::BLOCK;
