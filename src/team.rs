@@ -85,9 +85,10 @@ pub struct Region {
 /// pair and particle is computed by the same arithmetic whoever owns it), so it follows the
 /// threads' measured speed: at each new list build, when the contact candidates and halo
 /// targets are made anew anyway, each thread's share moves halfway towards the one that would
-/// have given every thread the same busy time since the last cut ([`rebalanced`]). On the
-/// development machine the kept helper thread ran its pairs 4-25 % slower than the calling
-/// thread, by an amount that drifts (docs/speed-log.md, fifteenth session).
+/// have given every thread the same busy time since the last cut ([`rebalanced`]). Until the
+/// pass's frames were aligned (`forces::align_frame!`) the kept helper thread ran its pairs 4-25 %
+/// slower than the calling thread (docs/speed-log.md, fifteenth and twenty-ninth sessions); a
+/// virtual core still slows at times.
 #[derive(Clone, Debug, Default)]
 pub struct ThreadCut {
     /// Each thread's first particle, then the particle count (threads + 1 entries).
