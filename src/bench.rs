@@ -173,6 +173,11 @@ impl Tally {
 /// the machine's speed over the minutes falls on both alike and their ratio is fair. After
 /// each pair of turns, a turn of `threads` independent copies of `b` at once, one thread each
 /// ([`copies_turn`]), then [`machine_speedup`] and [`copies_speedup`] on `threads` threads.
+/// The pairs alternate their order (a then b, then b then a): the turn right after the probes
+/// runs a few percent slower (measured on the Zen 3 machine with the engine of 8c52cb6:
+/// two threads over one 1.45-1.63 with the threads' turn always first after the probes against
+/// 1.57-1.68 with the one thread's first, three in-process runs of 24 pairs), so each run takes
+/// that place in half of its turns.
 pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, threads: usize) -> Result<Turns> {
     let (mut ta, mut tb) = (Tally::new(a, steps), Tally::new(b, steps));
     let (mut done, mut probes, mut copies, mut b_over_a) = (0, Vec::new(), Vec::new(), Vec::new());
@@ -181,8 +186,13 @@ pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, 
     while done < steps {
         let turn = TURN_STEPS.min(steps - done);
         let (wa, wb) = (ta.wall_s, tb.wall_s);
-        ta.run(a, turn)?;
-        tb.run(b, turn)?;
+        if probes.len() % 2 == 0 {
+            ta.run(a, turn)?;
+            tb.run(b, turn)?;
+        } else {
+            tb.run(b, turn)?;
+            ta.run(a, turn)?;
+        }
         b_over_a.push((tb.wall_s - wb) / (ta.wall_s - wa));
         free_s += copies_turn(&mut free, turn)?;
         probes.push(machine_speedup(threads));

@@ -42,7 +42,10 @@
 //! caller resumes the step at its pair pass), or when a state is not finite (read after
 //! the next barrier, so a region that stops there has also opened the next step). Spin
 //! barriers cost well under a microsecond; a thread wake-up per pass (a thread pool's
-//! fork-join) costs tens.
+//! fork-join) costs tens. A wait spins only while the threads it waits for run on other CPUs:
+//! where one was last seen on the waiter's own CPU (a helper woken onto its caller's CPU), the
+//! waiter yields at once, and a helper first moves itself to another CPU
+//! ([`SpinBarrier::wait_as`]).
 
 use crate::boundary::LeesEdwards;
 use crate::contact::PairOutput;
@@ -52,7 +55,7 @@ use crate::neighbours;
 use crate::simulation::Simulation;
 use crate::state::Role;
 use crate::walls::{CrossPairs, TopWall};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicUsize, Ordering};
 
 /// The contact skin: each thread's pair pass covers only the listed pairs closer than
 /// a_i + a_j + CONTACT_SKIN ([`forces::contact_candidates`]), chosen again when the particles
@@ -285,16 +288,56 @@ pub struct SpinBarrier {
     arrived: AtomicUsize,
     generation: AtomicUsize,
     poisoned: AtomicBool,
+    /// Each party's CPU when it last began a wait as that party ([`SpinBarrier::wait_as`]),
+    /// [`NO_CPU`] if not known.
+    cpus: Vec<AtomicU32>,
 }
 
 impl SpinBarrier {
     pub fn new(parties: usize) -> Self {
-        SpinBarrier { parties, arrived: AtomicUsize::new(0), generation: AtomicUsize::new(0), poisoned: AtomicBool::new(false) }
+        let cpus = (0..parties).map(|_| AtomicU32::new(NO_CPU)).collect();
+        SpinBarrier { parties, arrived: AtomicUsize::new(0), generation: AtomicUsize::new(0), poisoned: AtomicBool::new(false), cpus }
     }
 
     /// Wait until all parties have called `wait`; writes before it are visible after it.
     pub fn wait(&self) {
         self.wait_spinning(SPIN_LIMIT);
+    }
+
+    /// [`SpinBarrier::wait`] by party `party` (0..parties), which yields the core at once
+    /// instead of spinning when another party was last seen on its CPU
+    /// ([`SpinBarrier::spin_limit_for`]).
+    pub fn wait_as(&self, party: usize) {
+        self.wait_spinning(self.spin_limit_for(party));
+    }
+
+    /// The spins a wait of `party` may take before it yields: none when another party began
+    /// its last wait on the CPU this one runs on now, since spinning there only keeps that
+    /// party from running; a helper (party 1 and up, not the caller's own thread) first tries
+    /// to move to another CPU ([`move_off`]) and then spins as usual. A thread woken for a
+    /// region may land on the CPU of the thread that woke it (the other busy for a moment) and
+    /// stay there for a while: with the engine of 8c52cb6 the two threads of such a region (in
+    /// the race's turns on the Zen 3 machine, 3-14 regions of about 220 in 30 turns) waited
+    /// 380-435 us a step between them, mostly in spins of 20000 pauses (about 0.5 ms there)
+    /// before each yield; yielding at once, 150-200 us (each waits for the other's work);
+    /// with the move as well, 24-48 us.
+    fn spin_limit_for(&self, party: usize) -> u32 {
+        match self.shared_cpu(party, current_cpu()) {
+            Some(mine) if party > 0 && move_off(mine) => {
+                self.cpus[party].store(current_cpu().unwrap_or(NO_CPU), Ordering::Relaxed);
+                SPIN_LIMIT
+            }
+            Some(_) => 0,
+            None => SPIN_LIMIT,
+        }
+    }
+
+    /// Note that `party` begins a wait on CPU `cpu`; that CPU if another party began its last
+    /// wait there.
+    fn shared_cpu(&self, party: usize, cpu: Option<u32>) -> Option<u32> {
+        let mine = cpu?;
+        self.cpus[party].store(mine, Ordering::Relaxed);
+        self.cpus.iter().enumerate().any(|(p, other)| p != party && other.load(Ordering::Relaxed) == mine).then_some(mine)
     }
 
     /// As [`SpinBarrier::wait`], yielding the core from the start: for the wait until newly
@@ -336,6 +379,55 @@ impl SpinBarrier {
 
 /// Spins of a wait before it yields the core (an oversubscribed machine still progresses).
 const SPIN_LIMIT: u32 = 20_000;
+
+/// Move the calling thread off CPU `cpu` where its affinity allows another, and give it back
+/// its affinity (the kernel moves a thread at once when its CPU leaves its set; it then stays
+/// where it was put). False if it could not be moved.
+fn move_off(cpu: u32) -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        let size = std::mem::size_of::<libc::cpu_set_t>();
+        // SAFETY: the sets are plain bit arrays of the size passed; pid 0 is the calling thread
+        unsafe {
+            let mut own: libc::cpu_set_t = std::mem::zeroed();
+            if (cpu as usize) >= libc::CPU_SETSIZE as usize || libc::sched_getaffinity(0, size, &mut own) != 0 || !libc::CPU_ISSET(cpu as usize, &own) {
+                return false;
+            }
+            let mut others = own;
+            libc::CPU_CLR(cpu as usize, &mut others);
+            if libc::CPU_COUNT(&others) == 0 {
+                return false;
+            }
+            let moved = libc::sched_setaffinity(0, size, &others) == 0;
+            // back to its own set (which it had a moment ago, so this cannot fail for a reason
+            // the first call did not)
+            libc::sched_setaffinity(0, size, &own);
+            moved && current_cpu() != Some(cpu)
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        let _ = cpu;
+        false
+    }
+}
+
+/// A party's CPU not yet seen.
+const NO_CPU: u32 = u32::MAX;
+
+/// The CPU the calling thread runs on now, where the system tells (Linux); `None` elsewhere.
+fn current_cpu() -> Option<u32> {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: sched_getcpu takes no arguments and only returns a number (-1 on failure)
+        let cpu = unsafe { libc::sched_getcpu() };
+        u32::try_from(cpu).ok()
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        None
+    }
+}
 
 /// Poisons the barrier when its thread unwinds.
 struct PoisonOnPanic<'a>(&'a SpinBarrier);
@@ -383,8 +475,9 @@ impl PassSignals {
     /// Wait until every thread below `k` has done the crossing pairs of its `passes`-th pass
     /// (panics, as the barrier does, if a thread of the region has panicked).
     fn wait_below(&self, k: usize, passes: usize, barrier: &SpinBarrier) {
+        let spin_limit = barrier.spin_limit_for(k);
         for lower in &self.finished[..k] {
-            barrier.spin_until(SPIN_LIMIT, || lower.0.load(Ordering::Acquire) >= passes);
+            barrier.spin_until(spin_limit, || lower.0.load(Ordering::Acquire) >= passes);
         }
     }
 }
@@ -555,7 +648,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 max_u2[k].set(m.list);
                 max_s2[k].set(m.candidates);
             }
-            waits.timed(|| barrier.wait());
+            waits.timed(|| barrier.wait_as(k));
             // the closes of this step publish into the other set
             turn ^= 1;
             let finite_now = &finite[this_turn];
@@ -666,7 +759,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             passes += 1;
             if top.is_some() {
                 // the wall's force sums every thread's cross pairs
-                waits.timed(|| barrier.wait());
+                waits.timed(|| barrier.wait_as(k));
             } else {
                 waits.timed(|| signals.wait_below(k, passes, &barrier));
             }
@@ -686,7 +779,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 }
                 let (ok, _) = integrator::close_piece(&mut piece, dt, None, kin);
                 finite[turn][k].store(ok, Ordering::Relaxed);
-                waits.timed(|| barrier.wait());
+                waits.timed(|| barrier.wait_as(k));
                 let exit = if finite[turn].iter().all(|f| f.load(Ordering::Relaxed)) { Exit::Done } else { Exit::NonFinite };
                 break Region { steps: done, exit, boundary: b };
             }
@@ -976,6 +1069,31 @@ mod tests {
                 assert_eq!(h.join().unwrap(), (0..50).map(|r| c + r + 1).sum::<usize>());
             }
         });
+    }
+
+    #[test]
+    fn a_wait_sees_another_party_last_seen_on_its_cpu() {
+        let barrier = SpinBarrier::new(3);
+        // no party seen yet, or the CPU unknown: apart
+        assert_eq!(barrier.shared_cpu(0, Some(4)), None);
+        assert_eq!(barrier.shared_cpu(1, None), None);
+        // party 1 begins a wait on party 0's CPU: shared, for either
+        assert_eq!(barrier.shared_cpu(1, Some(4)), Some(4));
+        assert_eq!(barrier.shared_cpu(0, Some(4)), Some(4));
+        // party 0 moves away: apart again, whatever party 2 does elsewhere
+        assert_eq!(barrier.shared_cpu(0, Some(5)), None);
+        assert_eq!(barrier.shared_cpu(2, Some(6)), None);
+        assert_eq!(barrier.shared_cpu(1, Some(6)), Some(6));
+        // the caller's own thread (party 0) yields at once where it shares its CPU; it is never moved
+        let here = current_cpu();
+        let alone = SpinBarrier::new(2);
+        assert_eq!(alone.spin_limit_for(0), SPIN_LIMIT);
+        if here.is_some() && here == current_cpu() {
+            alone.cpus[1].store(here.unwrap_or(NO_CPU), Ordering::Relaxed);
+            // (unless the test thread moved in between, which only makes this spin)
+            let limit = alone.spin_limit_for(0);
+            assert!(limit == 0 || current_cpu() != here, "{limit}");
+        }
     }
 
     #[test]
