@@ -314,21 +314,23 @@ impl SpinBarrier {
     /// The spins a wait of `party` may take before it yields: none when another party began
     /// its last wait on the CPU this one runs on now, since spinning there only keeps that
     /// party from running; a helper (party 1 and up, not the caller's own thread) first tries
-    /// to move to another CPU ([`move_off`]) and then spins as usual. A thread woken for a
-    /// region may land on the CPU of the thread that woke it (the other busy for a moment) and
-    /// stay there for a while: with the engine of 8c52cb6 the two threads of such a region (in
-    /// the race's turns on the Zen 3 machine, 3-14 regions of about 220 in 30 turns) waited
-    /// 380-435 us a step between them, mostly in spins of 20000 pauses (about 0.5 ms there)
-    /// before each yield; yielding at once, 150-200 us (each waits for the other's work);
-    /// with the move as well, 24-48 us.
+    /// to move to another CPU ([`move_off`]) and then spins unless it shares that one too. A
+    /// thread woken for a region may land on the CPU of the thread that woke it (the other
+    /// busy for a moment) and stay there for a while: with the engine of 8c52cb6 the two
+    /// threads of such a region (in the race's turns on the Zen 3 machine, 3-14 regions of
+    /// about 220 in 30 turns) waited 380-435 us a step between them, mostly in spins of 20000
+    /// pauses (about 0.5 ms there) before each yield; yielding at once, 150-200 us (each waits
+    /// for the other's work); with the move as well, 24-48 us.
     fn spin_limit_for(&self, party: usize) -> u32 {
-        match self.shared_cpu(party, current_cpu()) {
-            Some(mine) if party > 0 && move_off(mine) => {
-                self.cpus[party].store(current_cpu().unwrap_or(NO_CPU), Ordering::Relaxed);
-                SPIN_LIMIT
-            }
-            Some(_) => 0,
-            None => SPIN_LIMIT,
+        let shared = match self.shared_cpu(party, current_cpu()) {
+            // where it lands, it may share a CPU again (more threads than CPUs)
+            Some(mine) if party > 0 && move_off(mine) => self.shared_cpu(party, current_cpu()),
+            shared => shared,
+        };
+        if shared.is_some() {
+            0
+        } else {
+            SPIN_LIMIT
         }
     }
 
