@@ -174,10 +174,9 @@ impl Tally {
 /// each pair of turns, a turn of `threads` independent copies of `b` at once, one thread each
 /// ([`copies_turn`]), then [`machine_speedup`] and [`copies_speedup`] on `threads` threads.
 /// The pairs alternate their order (a then b, then b then a): the turn right after the probes
-/// runs a few percent slower (measured on the Zen 3 machine with the engine of 8c52cb6:
-/// two threads over one 1.45-1.63 with the threads' turn always first after the probes against
-/// 1.57-1.68 with the one thread's first, three in-process runs of 24 pairs), so each run takes
-/// that place in half of its turns.
+/// may run slower (on the Zen 3 machine with the engine of 8c52cb6, in one process, 24 pairs
+/// of turns with both probes between them, the threaded turn first gave the lower two-thread
+/// speed-up in 6 of 7 runs, by 0.04-0.12), so each run takes that place in half of its turns.
 pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, threads: usize) -> Result<Turns> {
     let (mut ta, mut tb) = (Tally::new(a, steps), Tally::new(b, steps));
     let (mut done, mut probes, mut copies, mut b_over_a) = (0, Vec::new(), Vec::new(), Vec::new());
