@@ -172,14 +172,15 @@ impl Tally {
 /// turns of [`TURN_STEPS`]: each turn of one sits next to a turn of the other, so a drift of
 /// the machine's speed over the minutes falls on both alike and their ratio is fair. After
 /// each pair of turns, a turn of `threads` independent copies of `b` at once, one thread each
-/// ([`copies_turn`]), then [`machine_speedup`] and [`copies_speedup`] on `threads` threads.
+/// ([`copies_turn`]), then [`machine_speedup`], [`machine_throughput_speedup`] and
+/// [`copies_speedup`] on `threads` threads.
 /// The pairs alternate their order (a then b, then b then a): the turn right after the probes
 /// may run slower (on the Zen 3 machine with the engine of 8c52cb6, in one process, 24 pairs
 /// of turns with both probes between them, the threaded turn first gave the lower two-thread
 /// speed-up in 6 of 7 runs, by 0.04-0.12), so each run takes that place in half of its turns.
 pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, threads: usize) -> Result<Turns> {
     let (mut ta, mut tb) = (Tally::new(a, steps), Tally::new(b, steps));
-    let (mut done, mut probes, mut copies, mut b_over_a) = (0, Vec::new(), Vec::new(), Vec::new());
+    let (mut done, mut probes, mut throughput_probes, mut copies, mut b_over_a) = (0, Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut free: Vec<Simulation> = (0..threads).map(|_| b.clone().with_execution(Execution::Serial)).collect();
     let mut free_s = 0.0;
     while done < steps {
@@ -195,6 +196,7 @@ pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, 
         b_over_a.push((tb.wall_s - wb) / (ta.wall_s - wa));
         free_s += copies_turn(&mut free, turn)?;
         probes.push(machine_speedup(threads));
+        throughput_probes.push(machine_throughput_speedup(threads));
         copies.push(copies_speedup(b, threads, COPY_STEPS)?);
         done += turn;
     }
@@ -204,6 +206,7 @@ pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, 
         a: ta.finish(a),
         b: tb.finish(b),
         machine_speedup: mean(&probes),
+        machine_throughput_speedup: mean(&throughput_probes),
         copies_speedup: mean(&copies),
         b_over_a,
     })
@@ -215,6 +218,7 @@ pub struct Turns {
     pub b: EngineRun,
     /// The means of the probes after each pair of turns.
     pub machine_speedup: f64,
+    pub machine_throughput_speedup: f64,
     pub copies_speedup: f64,
     /// threads x (b's wall time) / (the copies' turns' wall time): what `threads` independent
     /// one-thread copies of `b` gave over `b` alone in the same turns, timed as `b` is (each
@@ -325,7 +329,10 @@ pub fn copies_speedup(sim: &Simulation, threads: usize, steps: u64) -> Result<f6
 /// Rounds of the probe's arithmetic: a few ms on one core of the development machine.
 const PROBE_ROUNDS: usize = 200_000;
 
-/// The probe's fixed register arithmetic (no memory traffic beyond L1, no sharing).
+/// The probe's fixed register arithmetic (no memory traffic beyond L1, no sharing): 32 short
+/// chains, each round's values stored and reloaded, so it waits on latencies and leaves most of
+/// a core's floating-point units idle; two threads on one physical core still run it at nearly
+/// full speed each.
 fn probe_work() {
     let mut a = [1.0f64; 32];
     for _ in 0..PROBE_ROUNDS {
@@ -334,6 +341,32 @@ fn probe_work() {
         }
         a = std::hint::black_box(a);
     }
+}
+
+/// Rounds of the throughput probe: about 2 ms on one core of the Zen 5 machine.
+const THROUGHPUT_PROBE_ROUNDS: usize = 600_000;
+
+/// Arithmetic that keeps a core's floating-point units busy: 128 independent chains (16 AVX-512
+/// or 32 AVX2 registers), nothing beyond L1, no sharing. Two threads on two cores run it at full
+/// speed each; two on one physical core (the host's SMT siblings, which a guest is not told of)
+/// share its units. On the Zen 5 machine, where two copies of the race's scene at once gave at
+/// times only 1.35-1.5x one, this probe gave 1.28-1.63x in such minutes while [`probe_work`] gave
+/// 1.9-2.0x (thirty-first session, docs/speed-log.md).
+fn throughput_probe_work() {
+    let mut a = std::hint::black_box([1.0f64; 128]);
+    let (m, c) = std::hint::black_box((0.999_999_9, 1e-9));
+    for _ in 0..THROUGHPUT_PROBE_ROUNDS {
+        for v in a.iter_mut() {
+            *v = *v * m + c;
+        }
+    }
+    std::hint::black_box(a);
+}
+
+/// As [`machine_speedup`], on [`throughput_probe_work`]: what `threads` threads give over one
+/// where each needs a whole core's arithmetic.
+pub fn machine_throughput_speedup(threads: usize) -> f64 {
+    speedup_of(threads, 3, |n| seconds_on_threads(n, || (), |_| throughput_probe_work()))
 }
 
 /// What `threads` threads of independent arithmetic give over one on this machine now:
@@ -516,6 +549,10 @@ pub struct Race {
     /// [`machine_speedup`] after each pair of turns, averaged: what the machine itself gave
     /// `threads` threads over one meanwhile.
     pub machine_thread_speedup: Option<f64>,
+    /// [`machine_throughput_speedup`] after each pair of turns, averaged: the same where each
+    /// thread needs a whole core's arithmetic (below the one above where the machine's two
+    /// CPUs share a physical core).
+    pub machine_throughput_thread_speedup: Option<f64>,
     /// [`copies_speedup`] after each pair of turns, averaged: what `threads` independent
     /// copies of this scene gave over one meanwhile, each figure the least of two short runs
     /// each way (the ceiling of `thread_speedup` in the machine's quiet moments).
@@ -563,7 +600,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         let mut one = sim.clone();
         one.execution = Execution::Serial;
         let turns = run_engines_in_turns(&mut sim, &mut one, req.steps, threads)?;
-        let probes = (turns.machine_speedup, turns.copies_speedup, turns.copies_in_turns_speedup, turns.b_over_a);
+        let probes = ([turns.machine_speedup, turns.machine_throughput_speedup], turns.copies_speedup, turns.copies_in_turns_speedup, turns.b_over_a);
         (turns.a, Some((turns.b, probes)))
     } else {
         (run_engine(&mut sim, req.steps)?, None)
@@ -577,6 +614,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         Some((m, c, ct, t)) => (Some(m), Some(c), Some(ct), t),
         None => (None, None, None, Vec::new()),
     };
+    let (machine, machine_throughput) = (machine.map(|m| m[0]), machine.map(|m| m[1]));
     let best = lammps.iter().map(|l| l.atom_steps_per_s).fold(f64::NAN, f64::max);
     let get = |r: usize, f: fn(&LammpsPair) -> f64| lammps.iter().find(|l| l.ranks == r).map(f);
     let get_both = |r: usize, f: fn(&LammpsPair) -> [f64; 2]| lammps.iter().find(|l| l.ranks == r).map(f);
@@ -607,6 +645,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         thread_speedup_by_turns: by_turns,
         engine_1thread_state_hash: single.map(|s| s.state_hash),
         machine_thread_speedup: machine,
+        machine_throughput_thread_speedup: machine_throughput,
         copies_thread_speedup: copies,
         copies_in_turns_thread_speedup: copies_in_turns,
         engine_thread_cut: sim.list.work.cut.starts().to_vec(),

@@ -67,10 +67,15 @@ impl LeesEdwards {
     /// x and y shift of the image `im` of a particle, at the current offset.
     #[inline]
     pub fn shift(&self, im: Image) -> (f64, f64) {
-        (
-            im.nx as f64 * self.lx + im.ny as f64 * self.offset,
-            im.ny as f64 * self.ly,
-        )
+        self.shift_of(im.nx as f64, im.ny as f64)
+    }
+
+    /// [`LeesEdwards::shift`] of the image numbers as the pair list stores them, f64 (small
+    /// integers, exactly those of the [`Image`]): the same bits without a conversion, which
+    /// measurements over every pair would otherwise pay twice a pair.
+    #[inline]
+    pub fn shift_of(&self, nx: f64, ny: f64) -> (f64, f64) {
+        (nx * self.lx + ny * self.offset, ny * self.ly)
     }
 
     /// Velocity shift of the image `im`: the Lees-Edwards velocity jump.

@@ -203,7 +203,7 @@ pub struct Targets {
     key: (u64, usize),
     starts: Vec<usize>,
     /// Scratch of [`Targets::prepare`]: each particle's piece, whether it is a halo particle,
-    /// and its number of pairs.
+    /// and a halo particle's number of pairs (then its next free slot).
     owner: Vec<u32>,
     is_halo: Vec<bool>,
     degree: Vec<u32>,
@@ -224,31 +224,50 @@ impl Targets {
         for (t, w) in starts.windows(2).enumerate() {
             self.owner[w[0]..w[1]].fill(t as u32);
         }
-        let (owner, halo, degree) = (&self.owner, &mut self.is_halo, &mut self.degree);
-        halo.clear();
-        halo.resize(n, false);
-        degree.clear();
-        degree.resize(n, 0);
-        for (&a, &c) in list.i.iter().zip(&list.j) {
-            let (a, c) = (a as usize, c as usize);
-            if owner[a] != owner[c] {
-                halo[a] = true;
-                halo[c] = true;
+        // slices, not the Vecs through `self` (the compiler reloaded a Vec's pointer after every
+        // store), and only the halo particles' pairs counted (counting every pair's ends was a
+        // chain of stores to the same i): on the race's scene 119-160 us a build, was 137-195
+        let (pairs_i, pairs_j) = (&list.i[..m], &list.j[..m]);
+        let owner = &self.owner[..];
+        self.is_halo.clear();
+        self.is_halo.resize(n, false);
+        let halo = &mut self.is_halo[..];
+        for (&a, &c) in pairs_i.iter().zip(pairs_j) {
+            if owner[a as usize] != owner[c as usize] {
+                halo[a as usize] = true;
+                halo[c as usize] = true;
             }
-            degree[a] += 1;
-            degree[c] += 1;
+        }
+        // the halo particles' pairs, counted (only theirs have slots: a few percent of the disks)
+        self.degree.clear();
+        self.degree.resize(n, 0);
+        let degree = &mut self.degree[..];
+        for (&a, &c) in pairs_i.iter().zip(pairs_j) {
+            let (a, c) = (a as usize, c as usize);
+            if halo[a] {
+                degree[a] += 1;
+            }
+            if halo[c] {
+                degree[c] += 1;
+            }
         }
         self.halo.clear();
         self.halo.extend((0..n as u32).filter(|&a| halo[a as usize]));
         self.halo_start.clear();
-        self.halo_start.push(0);
-        for a in 0..n {
-            let last = self.halo_start[a];
-            self.halo_start.push(last + if halo[a] { degree[a] } else { 0 });
+        self.halo_start.reserve(n + 1);
+        let mut next = 0;
+        self.halo_start.push(next);
+        for &d in &degree[..] {
+            next += d;
+            self.halo_start.push(next);
         }
-        let mut fill: Vec<u32> = self.halo_start[..n].to_vec();
+        // each halo particle's next free slot, in its count's place
+        for &a in &self.halo {
+            degree[a as usize] = self.halo_start[a as usize];
+        }
+        let fill = degree;
         self.code.resize(m, [0, 0]);
-        let mut target = |a: u32| {
+        let target = |a: u32, fill: &mut [u32]| -> u32 {
             let a = a as usize;
             if halo[a] {
                 fill[a] += 1;
@@ -257,8 +276,8 @@ impl Targets {
                 (a - starts[owner[a] as usize]) as u32
             }
         };
-        for ((code, &a), &c) in self.code.iter_mut().zip(&list.i).zip(&list.j) {
-            *code = [target(a), target(c)];
+        for ((code, &a), &c) in self.code.iter_mut().zip(pairs_i).zip(pairs_j) {
+            *code = [target(a, fill), target(c, fill)];
         }
         let slots = 3 * self.halo_start[n] as usize;
         self.slots.resize_with(slots, SharedF64::default);

@@ -71,12 +71,15 @@ pub fn stress(sim: &Simulation) -> Stress {
     // every listed pair, without a branch on touching (a branch per pair was mispredicted
     // for about one in three and cost half the sample): one that does not touch has zero
     // force and adds +-0, which leaves every sum as it was, so this is the sum over the
-    // contacts in pair order ([`for_each_contact`]) bit for bit
+    // contacts in pair order ([`for_each_contact`]) bit for bit; the images as the list stores
+    // them, f64 (converting them to an Image and back was 60 % of the sample: 118 -> 45 us on
+    // the race's scene)
     let mut con = Tensor2::default();
     let list = &sim.list;
-    for (k, o) in sim.pair_forces.iter().enumerate() {
-        let (i, j) = (list.i[k] as usize, list.j[k] as usize);
-        let (sx, sy) = b.shift(list.image(k));
+    let pairs = list.i.iter().zip(&list.j).zip(list.image_x.iter().zip(&list.image_y));
+    for (o, ((&i, &j), (&nx, &ny))) in sim.pair_forces.iter().zip(pairs) {
+        let (i, j) = (i as usize, j as usize);
+        let (sx, sy) = b.shift_of(nx, ny);
         let (dx, dy) = (p.x[i] - p.x[j] - sx, p.y[i] - p.y[j] - sy);
         con.xx += dx * o.fx;
         con.xy += dx * o.fy;
@@ -119,7 +122,7 @@ pub fn for_each_contact(sim: &Simulation, mut f: impl FnMut(&Contact)) {
             continue;
         }
         let (i, j) = (list.i[k] as usize, list.j[k] as usize);
-        let (sx, sy) = b.shift(list.image(k));
+        let (sx, sy) = b.shift_of(list.image_x[k], list.image_y[k]);
         f(&Contact {
             pair: k,
             i,

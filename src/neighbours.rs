@@ -125,7 +125,9 @@ impl PairList {
         let n = p.len();
         let skin = self.skin;
         let (found, spring) = if ncx >= 3 && ncy >= 3 {
-            let mut keys: Vec<u32> = (0..n).map(|k| cell_key(p.x[k], p.y[k], b, ncx, ncy)).collect();
+            // over the slices, not by index: no bounds checks, and a disk's two divisions in one
+            // vector instruction (48 -> 17-32 us a build on the race's scene)
+            let mut keys: Vec<u32> = p.x.iter().zip(&p.y).map(|(&x, &y)| cell_key(x, y, b, ncx, ncy)).collect();
             let (start, by_cell) = counting_sort(&keys, ncx * ncy);
             let mut order = None;
             let members = if self.sort_particles {

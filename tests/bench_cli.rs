@@ -134,9 +134,7 @@ fn threaded_race_also_runs_one_thread_in_turns_and_both_end_in_the_same_state() 
     assert_eq!(v["engine_1thread_state_hash"].as_str(), Some(hash), "1 and 2 threads must be bit-identical");
     let (two, one) = (v["engine_atom_steps_per_s"].as_f64().unwrap(), v["engine_1thread_atom_steps_per_s"].as_f64().unwrap());
     assert!(two > 0.0 && one > 0.0);
-    let machine = v["machine_thread_speedup"].as_f64().unwrap();
-    assert!(machine.is_finite() && machine > 0.0, "machine probe {machine}");
-    for key in ["copies_thread_speedup", "copies_in_turns_thread_speedup"] {
+    for key in ["machine_thread_speedup", "machine_throughput_thread_speedup", "copies_thread_speedup", "copies_in_turns_thread_speedup"] {
         let copies = v[key].as_f64().unwrap();
         assert!(copies.is_finite() && copies > 0.0, "{key} {copies}");
     }

@@ -125,6 +125,9 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
         if let Some(m) = r.machine_thread_speedup {
             println!("the machine's own {} threads over 1 on independent arithmetic, probed after each pair of turns: {m:.2}", r.threads);
         }
+        if let Some(m) = r.machine_throughput_thread_speedup {
+            println!("  the same on arithmetic that keeps a whole core busy (lower where the CPUs share a physical core): {m:.2}");
+        }
         if let Some(c) = r.copies_in_turns_thread_speedup {
             println!("{} independent 1-thread copies of this scene at once, a turn of them after each pair of turns, over the 1-thread run: {c:.2} (the engine's threads reach {:.2} of it)", r.threads, x / c);
         }
