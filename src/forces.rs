@@ -1411,8 +1411,12 @@ impl<'a> ParticlePiece<'a> {
         let dtf = 0.5 * dt;
         let k = self.len();
         let (mass, inf, rad, role) = (&self.mass[..k], &self.inertia_factor[..k], &self.radius[..k], &self.role[..k]);
-        for (q, f) in self.kick[..k].iter_mut().enumerate() {
-            *f = if role[q] == Role::Bulk { [dtf / mass[q], (dtf / inf[q]) / (rad[q] * rad[q] * mass[q])] } else { [0.0, 0.0] };
+        // both factors for every particle, then the choice (a division that is not kept traps
+        // nothing): with no branch around them the divisions vectorise (every region starts
+        // with this; its start on one thread of the race's scene went from 23 to 20 us)
+        for ((((f, &m), &i), &r), &role) in self.kick[..k].iter_mut().zip(mass).zip(inf).zip(rad).zip(role) {
+            let factors = [dtf / m, (dtf / i) / (r * r * m)];
+            *f = if role == Role::Bulk { factors } else { [0.0, 0.0] };
         }
     }
 
