@@ -349,9 +349,9 @@ const THROUGHPUT_PROBE_ROUNDS: usize = 600_000;
 /// Arithmetic that keeps a core's floating-point units busy: 128 independent chains (16 AVX-512
 /// or 32 AVX2 registers), nothing beyond L1, no sharing. Two threads on two cores run it at full
 /// speed each; two on one physical core (the host's SMT siblings, which a guest is not told of)
-/// share its units. On the Zen 5 machine, where two copies of the race's scene at once gave at
-/// times only 1.35-1.5x one, this probe gave 1.28-1.63x in such minutes while [`probe_work`] gave
-/// 1.9-2.0x (thirty-first session, docs/speed-log.md).
+/// share its units. On the Zen 5 machine, in the two races where two copies of the race's scene
+/// at once gave only 1.33 and 1.38x one, this probe gave 1.14 and 1.20x while [`probe_work`] gave
+/// 1.81 and 1.84x (thirty-first session, docs/speed-log.md).
 fn throughput_probe_work() {
     let mut a = std::hint::black_box([1.0f64; 128]);
     let (m, c) = std::hint::black_box((0.999_999_9, 1e-9));

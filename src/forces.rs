@@ -226,7 +226,8 @@ impl Targets {
         }
         // slices, not the Vecs through `self` (the compiler reloaded a Vec's pointer after every
         // store), and only the halo particles' pairs counted (counting every pair's ends was a
-        // chain of stores to the same i): on the race's scene 119-160 us a build, was 137-195
+        // chain of stores to the same i): on the race's scene 137 -> 119 us a build the least of
+        // 20000, 195 -> 160 the mean
         let (pairs_i, pairs_j) = (&list.i[..m], &list.j[..m]);
         let owner = &self.owner[..];
         self.is_halo.clear();

@@ -135,8 +135,8 @@ fn threaded_race_also_runs_one_thread_in_turns_and_both_end_in_the_same_state() 
     let (two, one) = (v["engine_atom_steps_per_s"].as_f64().unwrap(), v["engine_1thread_atom_steps_per_s"].as_f64().unwrap());
     assert!(two > 0.0 && one > 0.0);
     for key in ["machine_thread_speedup", "machine_throughput_thread_speedup", "copies_thread_speedup", "copies_in_turns_thread_speedup"] {
-        let copies = v[key].as_f64().unwrap();
-        assert!(copies.is_finite() && copies > 0.0, "{key} {copies}");
+        let ceiling = v[key].as_f64().unwrap();
+        assert!(ceiling.is_finite() && ceiling > 0.0, "{key} {ceiling}");
     }
     // the printed speed-up is the ratio of the two printed speeds (round-off only)
     let speedup = v["thread_speedup"].as_f64().unwrap();
