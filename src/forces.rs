@@ -1845,3 +1845,51 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod target_tests {
+    use super::{Targets, SLOT};
+    use crate::neighbours::PairList;
+
+    /// The halo targets against their definition, for several cuts in turn on one `Targets`
+    /// (its scratch reused): a halo particle is one with a pair that joins two pieces; its pairs'
+    /// ends go to its consecutive slots from `halo_start`, in pair order; every other end to its
+    /// index within its piece.
+    #[test]
+    fn halo_targets_follow_their_definition_for_every_cut() {
+        let (mut p, mut b) = crate::prepare::random_packing(600, 0.8, 11).unwrap();
+        let mut list = PairList::new(0.5);
+        list.rebuild(&mut p, &mut b);
+        let (n, m) = (p.len(), list.len());
+        let mut targets = Targets::default();
+        for starts in [vec![0, 250, n], vec![0, n], vec![0, 150, 320, 410, n], vec![0, 251, n]] {
+            targets.prepare(&list, &starts);
+            let piece = |a: usize| starts.windows(2).position(|w| (w[0]..w[1]).contains(&a)).unwrap();
+            let crossing = |k: usize| piece(list.i[k] as usize) != piece(list.j[k] as usize);
+            let halo: Vec<bool> = (0..n).map(|a| (0..m).any(|k| (list.i[k] as usize == a || list.j[k] as usize == a) && crossing(k))).collect();
+            let expected_halo: Vec<u32> = (0..n as u32).filter(|&a| halo[a as usize]).collect();
+            assert_eq!(targets.halo, expected_halo, "cut {starts:?}");
+            assert!(starts.len() == 2 || expected_halo.len() > 20, "cut {starts:?}: {} halo particles", expected_halo.len());
+            assert_eq!(targets.code.len(), m);
+            let mut next: Vec<u32> = targets.halo_start[..n].to_vec();
+            for (k, code) in targets.code.iter().enumerate() {
+                for (side, a) in [list.i[k], list.j[k]].into_iter().enumerate() {
+                    let a = a as usize;
+                    let expected = if halo[a] {
+                        next[a] += 1;
+                        SLOT | (next[a] - 1)
+                    } else {
+                        (a - starts[piece(a)]) as u32
+                    };
+                    assert_eq!(code[side], expected, "cut {starts:?}, pair {k}, side {side}");
+                }
+            }
+            // every particle's slots used up exactly, none for the others
+            for a in 0..n {
+                let end = if halo[a] { next[a] } else { targets.halo_start[a] };
+                assert_eq!(targets.halo_start[a + 1], end, "cut {starts:?}, particle {a}");
+            }
+            assert_eq!(targets.slots.len(), 3 * targets.halo_start[n] as usize);
+        }
+    }
+}
