@@ -610,11 +610,10 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
     let lammps: Vec<LammpsPair> = before.into_iter().filter_map(|b| after.iter().find(|a| a.ranks == b.ranks).map(|a| LammpsPair::of(b, a))).collect();
     let (single, probes) = single.unzip();
     let one_busy = single.as_ref().and_then(|s| s.thread_busy_wait_us_per_step.as_ref()).and_then(|t| t.first()).map(|t| t[0]);
-    let (machine, copies, copies_in_turns, by_turns) = match probes {
-        Some((m, c, ct, t)) => (Some(m), Some(c), Some(ct), t),
-        None => (None, None, None, Vec::new()),
+    let (machine, machine_throughput, copies, copies_in_turns, by_turns) = match probes {
+        Some(([m, mt], c, ct, t)) => (Some(m), Some(mt), Some(c), Some(ct), t),
+        None => (None, None, None, None, Vec::new()),
     };
-    let (machine, machine_throughput) = (machine.map(|m| m[0]), machine.map(|m| m[1]));
     let best = lammps.iter().map(|l| l.atom_steps_per_s).fold(f64::NAN, f64::max);
     let get = |r: usize, f: fn(&LammpsPair) -> f64| lammps.iter().find(|l| l.ranks == r).map(f);
     let get_both = |r: usize, f: fn(&LammpsPair) -> [f64; 2]| lammps.iter().find(|l| l.ranks == r).map(f);
