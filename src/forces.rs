@@ -117,6 +117,10 @@ pub struct Kinematics {
     pub vy: SharedF64,
     pub omega: SharedF64,
     pub radius: SharedF64,
+    /// The half-kick factors of the region's run ([`ParticlePiece::set_kick_factors`]), in the
+    /// line's last 16 bytes: the close reads them with the motion it loads from the line.
+    pub kick_v: SharedF64,
+    pub kick_omega: SharedF64,
 }
 
 impl Kinematics {
@@ -1139,6 +1143,25 @@ mod lanes {
         grouped
     }
 
+    /// The inverse of [`store_motion`], with the kick factors: x, y, vx, vy, omega and the
+    /// factors of the records into `motion`, four particles at a time (two 4 x 4 transposes);
+    /// returns how many it loaded (a multiple of 4).
+    #[inline(always)]
+    pub unsafe fn load_motion(records: &[Kinematics], mut motion: [&mut [f64]; 7]) -> usize {
+        let k = motion.iter().fold(records.len(), |k, a| k.min(a.len()));
+        let grouped = k / WIDTH * WIDTH;
+        for q in (0..grouped).step_by(WIDTH) {
+            // SAFETY (caller): no other thread writes these records now (as in store_motion)
+            let load = |l: usize, half: usize| _mm256_load_pd((&records[q + l] as *const Kinematics).cast::<f64>().add(4 * half));
+            let first = transpose([load(0, 0), load(1, 0), load(2, 0), load(3, 0)]);
+            let [om, _radius, kick_v, kick_omega] = transpose([load(0, 1), load(1, 1), load(2, 1), load(3, 1)]);
+            for (a, v) in motion.iter_mut().zip(first.into_iter().chain([om, kick_v, kick_omega])) {
+                _mm256_storeu_pd(a[q..q + WIDTH].as_mut_ptr(), v);
+            }
+        }
+        grouped
+    }
+
     /// Four pairs' geometry, lane by lane the operations of [`super::pair_input`].
     #[derive(Clone, Copy)]
     struct Geometry {
@@ -1361,6 +1384,24 @@ pub fn store_motion(records: &[Kinematics], x: &[f64], y: &[f64], vx: &[f64], vy
     }
 }
 
+/// The inverse of [`store_motion`], with the kick factors: each record's x, y, vx, vy,
+/// omega, kick_v and kick_omega into the seven arrays of `motion`, in that order.
+pub fn load_motion(records: &[Kinematics], motion: [&mut [f64]; 7]) {
+    let k = records.len();
+    let mut motion = motion.map(|a| &mut a[..k]);
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    let from = 0;
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    // SAFETY: AVX2 is enabled for the whole build; the slices above bound every index
+    let from = unsafe { lanes::load_motion(records, motion.each_mut().map(|a| &mut a[..])) };
+    let [x, y, vx, vy, om, kick_v, kick_omega] = motion;
+    for q in from..k {
+        let r = &records[q];
+        let [rx, ry, rvx, rvy] = r.position_velocity();
+        (x[q], y[q], vx[q], vy[q], om[q], kick_v[q], kick_omega[q]) = (rx, ry, rvx, rvy, r.omega.get(), r.kick_v.get(), r.kick_omega.get());
+    }
+}
+
 /// A thread's range of the particle arrays, [base, base + len), for the per-particle passes.
 pub struct ParticlePiece<'a> {
     pub base: usize,
@@ -1408,7 +1449,7 @@ impl<'a> ParticlePiece<'a> {
     /// disk's are zero: forces do not move it (a kick adds +-0 to its velocity, which is +0 or
     /// a nonzero wall velocity, so it stays as it is), and the drift moves it at the velocity
     /// its wall gives it.
-    pub fn set_kick_factors(&mut self, dt: f64) {
+    pub fn set_kick_factors(&mut self, dt: f64, kin: &[Kinematics]) {
         let dtf = 0.5 * dt;
         let k = self.len();
         let (mass, inf, rad, role) = (&self.mass[..k], &self.inertia_factor[..k], &self.radius[..k], &self.role[..k]);
@@ -1418,6 +1459,10 @@ impl<'a> ParticlePiece<'a> {
         for ((((f, &m), &i), &r), &role) in self.kick[..k].iter_mut().zip(mass).zip(inf).zip(rad).zip(role) {
             let factors = [dtf / m, (dtf / i) / (r * r * m)];
             *f = if role == Role::Bulk { factors } else { [0.0, 0.0] };
+        }
+        for (r, &[v, omega]) in kin[self.base..self.base + k].iter().zip(&self.kick[..k]) {
+            r.kick_v.set(v);
+            r.kick_omega.set(omega);
         }
     }
 
@@ -1470,6 +1515,24 @@ impl<'a> ParticlePiece<'a> {
         let (x, y, vx, vy, om, rad) = (&self.x[..k], &self.y[..k], &self.vx[..k], &self.vy[..k], &self.omega[..k], &self.radius[..k]);
         for (q, r) in kin[self.base..self.base + k].iter().enumerate() {
             r.store(x[q], y[q], vx[q], vy[q], om[q], rad[q]);
+        }
+    }
+
+    /// This piece's motion (x, y, vx, vy, omega) from its kinematics records: in a region of
+    /// steps the records hold it ([`crate::integrator::close_and_open`]), the arrays again
+    /// from the region's end.
+    pub fn load_motion(&mut self, kin: &[Kinematics]) {
+        let records = &kin[self.base..self.base + self.len()];
+        for (q, r) in records.iter().enumerate() {
+            let [x, y, vx, vy] = r.position_velocity();
+            (self.x[q], self.y[q], self.vx[q], self.vy[q], self.omega[q]) = (x, y, vx, vy, r.omega.get());
+        }
+    }
+
+    /// This piece's positions from its kinematics records, into `xs` and `ys`.
+    pub fn positions_from(&self, kin: &[Kinematics], xs: &mut [f64], ys: &mut [f64]) {
+        for ((r, x), y) in kin[self.base..self.base + self.len()].iter().zip(xs).zip(ys) {
+            (*x, *y) = (r.x.get(), r.y.get());
         }
     }
 
@@ -1890,6 +1953,38 @@ mod target_tests {
                 assert_eq!(targets.halo_start[a + 1], end, "cut {starts:?}, particle {a}");
             }
             assert_eq!(targets.slots.len(), 3 * targets.halo_start[n] as usize);
+        }
+    }
+}
+
+#[cfg(test)]
+mod motion_tests {
+    use super::{load_motion, store_motion, Kinematics};
+
+    /// The close's round trip through the records: what `store_motion` writes, `load_motion`
+    /// reads back exactly, with the radius and the kick factors untouched by the store, for
+    /// lengths in and beyond the four-particle groups (the tails go through the scalar path).
+    #[test]
+    fn the_motion_goes_through_the_records_unchanged() {
+        for k in [0, 1, 3, 4, 5, 8, 11] {
+            let value = |field: usize, q: usize| (10 * field + q) as f64 + 0.25;
+            let records: Vec<Kinematics> = (0..k).map(|_| Kinematics::default()).collect();
+            for (q, r) in records.iter().enumerate() {
+                r.store(-1.0, -1.0, -1.0, -1.0, -1.0, value(5, q));
+                r.kick_v.set(value(6, q));
+                r.kick_omega.set(value(7, q));
+            }
+            let arrays: Vec<Vec<f64>> = (0..5).map(|field| (0..k).map(|q| value(field, q)).collect()).collect();
+            store_motion(&records, &arrays[0], &arrays[1], &arrays[2], &arrays[3], &arrays[4]);
+            let mut back = vec![vec![f64::NAN; k]; 7];
+            let [a, b, c, d, e, f, g] = &mut back[..] else { unreachable!() };
+            load_motion(&records, [a, b, c, d, e, f, g].map(|v| &mut v[..]));
+            // x, y, vx, vy, omega, then the two kick factors (the radius, field 5, is not loaded)
+            for (field, got) in [0, 1, 2, 3, 4, 6, 7].into_iter().zip(&back) {
+                let want: Vec<f64> = (0..k).map(|q| value(field, q)).collect();
+                assert_eq!(got, &want, "field {field}, {k} records");
+            }
+            assert!(records.iter().enumerate().all(|(q, r)| r.radius.get() == value(5, q)), "the radii, {k} records");
         }
     }
 }

@@ -5,7 +5,7 @@
 //! ([`open_piece`], [`close_piece`]) move all alike, a wall disk with zero kick factors
 //! ([`ParticlePiece::set_kick_factors`]), so that it drifts at the velocity its wall gave it.
 
-use crate::forces::{store_motion, Kinematics, ParticlePiece};
+use crate::forces::{load_motion, store_motion, Kinematics, ParticlePiece};
 use crate::state::{Particles, Role};
 
 /// v += dt/2 F/m, x += dt v, omega += dt/2 T/I.
@@ -80,15 +80,20 @@ pub fn open_piece(p: &mut ParticlePiece, dt: f64, opening: &Opening, kin: &[Kine
 /// The close of a step on one thread's piece ([`second_half`] with the piece's kick factors,
 /// after the halo sums) and, with `next`, the opening of the next step ([`open_piece`]) in the
 /// same pass: the same operations on each particle in the same order, one pass over the arrays
-/// instead of two. Returns whether every velocity and spin is finite after the close, and the
-/// next step's displacements (`None` without `next`). With `next` the forces and torques are
-/// left zeroed, ready for the next pair pass.
+/// instead of two. The motion comes from the piece's kinematics records, which hold it in a
+/// region of steps (the usual case, [`close_and_open`], leaves the arrays as they were at the
+/// region's start; [`ParticlePiece::load_motion`] brings them up to date), and goes back into
+/// them. Returns whether every velocity and spin is finite after the close, and the next
+/// step's displacements (`None` without `next`). With `next` the forces and torques are left
+/// zeroed, ready for the next pair pass.
 pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: &[Kinematics]) -> (bool, Option<Displacements>) {
     let k = p.len();
     if let Some(&Opening { list: Some(list), candidates: Some(candidates) }) = next {
         let (finite, moved) = close_and_open(p, dt, list, candidates, kin, 0..k);
         return (finite, Some(moved));
     }
+    // the rare case (a region's last step, no reference yet): on the arrays
+    p.load_motion(kin);
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
     let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
     let factors = &p.kick[..k];
@@ -111,38 +116,47 @@ pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: 
     }
     if open {
         p.clear_forces();
+    } else {
+        store_motion(&kin[p.base..p.base + k], p.x, p.y, p.vx, p.vy, p.omega);
     }
     (finite, next.map(|o| finish_opening(p, o, kin)))
 }
 
-/// Particles per stretch of [`close_and_open`]: its arrays (15 f64 a particle) stay in the L1
-/// cache until the records are stored.
+/// Particles per stretch of [`close_and_open`]: its arrays (14 f64 a particle) and records
+/// (a line each) stay in the L1 cache until the records are stored.
 const CLOSE_STRETCH: usize = 256;
 
 /// The usual case of [`close_piece`], both references there, on the piece's particles
 /// `range` (local indices; the references are piece-long): one loop that vectorises, for the
 /// close, the opening, both displacement maxima (the arithmetic of
 /// [`crate::neighbours::max_displacement2`]) and the zeroing of the forces for the next pair
-/// pass, with one read of each array; then the records, stretch by stretch, while the
-/// stretch's motion is still in cache. The team closes a piece in several ranges as its pair
-/// pass completes them ([`crate::team`]); the flag and the maxima of the ranges combine by
+/// pass, with one read of each array; stretch by stretch, the motion from the records into
+/// stack arrays and back into the records. The particle arrays of the motion are neither read
+/// nor written: beyond the caches they would cost about 120 bytes a particle-step (read,
+/// written, and the written lines' fills). The team closes a piece in several ranges as its
+/// pair pass completes them ([`crate::team`]); the flag and the maxima of the ranges combine by
 /// `&&` and `max`, so any cut gives the bits of one call on the whole piece.
 pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64], &[f64], f64), (xs, ys, strains): (&[f64], &[f64], f64), kin: &[Kinematics], range: std::ops::Range<usize>) -> (bool, Displacements) {
     crate::forces::align_frame!();
     let k = p.len();
-    let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
     let (fx, fy, tq) = (&mut p.fx[..k], &mut p.fy[..k], &mut p.torque[..k]);
-    let factors = &p.kick[..k];
     let (x0, y0, xs, ys) = (&x0[..k], &y0[..k], &xs[..k], &ys[..k]);
-    // the region's first opening stored the radii
+    // the region's first opening stored the radii, its start the kick factors
     let records = &kin[p.base..p.base + k];
+    let mut motion = Stretch::default();
     // the maxima as bit patterns: a sum of squares is +0, positive or NaN, and the bits of
     // non-negative doubles order as their values; an integer max vectorises, f64::max does not
     let (mut bad, mut list, mut candidates) = (0u8, 0u64, 0u64);
     for from in range.clone().step_by(CLOSE_STRETCH) {
         let to = range.end.min(from + CLOSE_STRETCH);
-        for q in from..to {
-            let [dtfm, dtirotate] = factors[q];
+        let len = to - from;
+        let Stretch { x, y, vx, vy, omega, kick_v, kick_omega } = &mut motion;
+        let [x, y, vx, vy, om, kick_v, kick_omega] = [x, y, vx, vy, omega, kick_v, kick_omega].map(|a| &mut a[..len]);
+        load_motion(&records[from..to], [&mut *x, &mut *y, &mut *vx, &mut *vy, &mut *om, &mut *kick_v, &mut *kick_omega]);
+        let (fx, fy, tq) = (&mut fx[from..to], &mut fy[from..to], &mut tq[from..to]);
+        let (x0, y0, xs, ys) = (&x0[from..to], &y0[from..to], &xs[from..to], &ys[from..to]);
+        for q in 0..len {
+            let (dtfm, dtirotate) = (kick_v[q], kick_omega[q]);
             let (f_x, f_y, t) = (fx[q], fy[q], tq[q]);
             let (mut vxq, mut vyq, mut omq) = (vx[q] + dtfm * f_x, vy[q] + dtfm * f_y, om[q] + dtirotate * t);
             bad |= (vxq * 0.0 + vyq * 0.0 + omq * 0.0 != 0.0) as u8;
@@ -157,9 +171,27 @@ pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64]
             let (ux, uy) = (xq - xs[q] - strains * ys[q], yq - ys[q]);
             candidates = candidates.max((ux * ux + uy * uy).to_bits());
         }
-        store_motion(&records[from..to], &x[from..to], &y[from..to], &vx[from..to], &vy[from..to], &om[from..to]);
+        store_motion(&records[from..to], x, y, vx, vy, om);
     }
     (bad == 0, Displacements { list: f64::from_bits(list), candidates: f64::from_bits(candidates) })
+}
+
+/// One stretch's motion on the stack, each array on cache lines of its own.
+#[repr(C, align(64))]
+struct Stretch {
+    x: [f64; CLOSE_STRETCH],
+    y: [f64; CLOSE_STRETCH],
+    vx: [f64; CLOSE_STRETCH],
+    vy: [f64; CLOSE_STRETCH],
+    omega: [f64; CLOSE_STRETCH],
+    kick_v: [f64; CLOSE_STRETCH],
+    kick_omega: [f64; CLOSE_STRETCH],
+}
+
+impl Default for Stretch {
+    fn default() -> Self {
+        Stretch { x: [0.0; CLOSE_STRETCH], y: [0.0; CLOSE_STRETCH], vx: [0.0; CLOSE_STRETCH], vy: [0.0; CLOSE_STRETCH], omega: [0.0; CLOSE_STRETCH], kick_v: [0.0; CLOSE_STRETCH], kick_omega: [0.0; CLOSE_STRETCH] }
+    }
 }
 
 impl Displacements {

@@ -591,16 +591,23 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         let my_wall_slots = cross.as_ref().map(|c| &c.slots[c.slots_of(range.clone())]);
         // the wall's half kick and drift, dx = V dt: its disks move at V in the opening (zero
         // kick factors), x + dt V, as WallSystem::step's x + dx; the step's boxes follow it
+        // in the arrays (the region's first opening reads them) and in the records (the closes do)
+        let set_velocity = |piece: &mut ParticlePiece, movers: &[usize], v: f64| {
+            for &q in movers {
+                piece.vx[q] = v;
+                kin[piece.base + q].vx.set(v);
+            }
+        };
         let open_wall = |piece: &mut ParticlePiece, top: &mut TopWall, boxes: &mut (LeesEdwards, LeesEdwards)| {
             top.half_kick(dt);
             let dx = top.drift(dt);
-            movers.iter().for_each(|&q| piece.vx[q] = top.velocity);
+            set_velocity(piece, &movers, top.velocity);
             top.follow(&mut boxes.0, dx);
             top.follow(&mut boxes.1, dx);
         };
         // the candidates' springs live in their dense arrays during the region
         candidates.load_springs(springs);
-        piece.set_kick_factors(dt);
+        piece.set_kick_factors(dt, kin);
         // all threads running before the first spin wait (a new thread may wait in the queue of
         // a spinning one's core for milliseconds)
         barrier.wait_yielding();
@@ -682,8 +689,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 forces::contact_candidates(&ctx, kin, range.clone(), CONTACT_SKIN, springs, code, &mut piece.accumulator(slots), &mut candidates);
                 // a cross pair left out writes no force: its slot holds zero
                 my_wall_slots.iter().flat_map(|s| s.iter()).for_each(|s| s.set(0.0));
-                xs.copy_from_slice(piece.x);
-                ys.copy_from_slice(piece.y);
+                piece.positions_from(kin, xs, ys);
                 offset_s = Some(forces_box.offset);
             }
             let record: &mut [PairOutput] = if last {
@@ -777,7 +783,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             b = next_box.clone();
             if last {
                 if let Some(top) = &top {
-                    movers.iter().for_each(|&q| piece.vx[q] = top.velocity);
+                    set_velocity(&mut piece, &movers, top.velocity);
                 }
                 let (ok, _) = integrator::close_piece(&mut piece, dt, None, kin);
                 finite[turn][k].store(ok, Ordering::Relaxed);
@@ -796,6 +802,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             forces_zeroed = true;
         };
         candidates.store_springs(springs);
+        // the motion of the region's steps lives in the records (integrator::close_piece)
+        piece.load_motion(kin);
         let busy_s = clock.elapsed().saturating_sub(waits.0).as_secs_f64();
         (region, candidates, offset_s, (top, trace), [busy_s, waits.0.as_secs_f64()])
     };
