@@ -154,8 +154,6 @@ impl Kinematics {
 pub struct PairWork {
     pub kin: Vec<Kinematics>,
     pub targets: Targets,
-    /// The kick factors of the current run (see [`ParticlePiece::set_kick_factors`]).
-    pub kick: Vec<[f64; 2]>,
     /// The threads' contact candidates, kept from one run to the next.
     pub contact: ContactCandidates,
     /// How the particles are cut among a region's threads, from their measured speed.
@@ -181,7 +179,7 @@ impl PairWork {
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.kin.capacity() * std::mem::size_of::<Kinematics>() + self.targets.heap_bytes() + self.kick.capacity() * 16
+        self.kin.capacity() * std::mem::size_of::<Kinematics>() + self.targets.heap_bytes()
             + (self.contact.x.capacity() + self.contact.y.capacity()) * 8
             + self.contact.lists.iter().map(CandidatePairs::heap_bytes).sum::<usize>()
     }
@@ -1417,9 +1415,6 @@ pub struct ParticlePiece<'a> {
     pub inertia_factor: &'a [f64],
     pub radius: &'a [f64],
     pub role: &'a [Role],
-    /// Per particle, the half-kick factors (dt/2 / m, (dt/2 / (I/(m r^2))) / (r^2 m)), see
-    /// [`ParticlePiece::set_kick_factors`]; empty where the piece is not integrated.
-    pub kick: &'a mut [[f64; 2]],
 }
 
 impl<'a> ParticlePiece<'a> {
@@ -1439,7 +1434,6 @@ impl<'a> ParticlePiece<'a> {
             inertia_factor: &p.inertia_factor,
             radius: &p.radius,
             role: &p.role,
-            kick: &mut [],
         }
     }
 
@@ -1448,30 +1442,28 @@ impl<'a> ParticlePiece<'a> {
     /// values the integrator would compute each step, computed once for a run of steps. A wall
     /// disk's are zero: forces do not move it (a kick adds +-0 to its velocity, which is +0 or
     /// a nonzero wall velocity, so it stays as it is), and the drift moves it at the velocity
-    /// its wall gives it.
-    pub fn set_kick_factors(&mut self, dt: f64, kin: &[Kinematics]) {
+    /// its wall gives it. They go into the piece's kinematics records, where the closes and
+    /// openings of the run read them.
+    pub fn set_kick_factors(&self, dt: f64, kin: &[Kinematics]) {
         let dtf = 0.5 * dt;
         let k = self.len();
         let (mass, inf, rad, role) = (&self.mass[..k], &self.inertia_factor[..k], &self.radius[..k], &self.role[..k]);
         // both factors for every particle, then the choice (a division that is not kept traps
         // nothing): with no branch around them the divisions vectorise (every region starts
         // with this; its start on one thread of the race's scene went from 23 to 20 us)
-        for ((((f, &m), &i), &r), &role) in self.kick[..k].iter_mut().zip(mass).zip(inf).zip(rad).zip(role) {
+        for ((((record, &m), &i), &r), &role) in kin[self.base..self.base + k].iter().zip(mass).zip(inf).zip(rad).zip(role) {
             let factors = [dtf / m, (dtf / i) / (r * r * m)];
-            *f = if role == Role::Bulk { factors } else { [0.0, 0.0] };
-        }
-        for (r, &[v, omega]) in kin[self.base..self.base + k].iter().zip(&self.kick[..k]) {
-            r.kick_v.set(v);
-            r.kick_omega.set(omega);
+            let [v, omega] = if role == Role::Bulk { factors } else { [0.0, 0.0] };
+            record.kick_v.set(v);
+            record.kick_omega.set(omega);
         }
     }
 
     /// Cut `p` into the consecutive pieces `starts[t]..starts[t + 1]` (ascending, from 0 to the
-    /// particle count), with room for their kick factors (`kick`, one per particle, or empty).
-    pub fn split(p: &'a mut Particles, starts: &[usize], kick: &'a mut [[f64; 2]]) -> Vec<Self> {
+    /// particle count).
+    pub fn split(p: &'a mut Particles, starts: &[usize]) -> Vec<Self> {
         let mut out = Vec::with_capacity(starts.len().saturating_sub(1));
         let mut rest = ParticlePiece::whole(p);
-        rest.kick = kick;
         for w in starts.windows(2) {
             let (head, tail) = rest.split_at(w[1] - w[0]);
             out.push(head);
@@ -1493,11 +1485,9 @@ impl<'a> ParticlePiece<'a> {
         let (i0, i1) = self.inertia_factor.split_at(k);
         let (r0, r1) = self.radius.split_at(k);
         let (o0, o1) = self.role.split_at(k);
-        let at = k.min(self.kick.len());
-        let (k0, k1) = self.kick.split_at_mut(at);
         (
-            ParticlePiece { base: self.base, x: x0, y: y0, vx: vx0, vy: vy0, omega: w0, fx: fx0, fy: fy0, torque: t0, mass: m0, inertia_factor: i0, radius: r0, role: o0, kick: k0 },
-            ParticlePiece { base: self.base + k, x: x1, y: y1, vx: vx1, vy: vy1, omega: w1, fx: fx1, fy: fy1, torque: t1, mass: m1, inertia_factor: i1, radius: r1, role: o1, kick: k1 },
+            ParticlePiece { base: self.base, x: x0, y: y0, vx: vx0, vy: vy0, omega: w0, fx: fx0, fy: fy0, torque: t0, mass: m0, inertia_factor: i0, radius: r0, role: o0 },
+            ParticlePiece { base: self.base + k, x: x1, y: y1, vx: vx1, vy: vy1, omega: w1, fx: fx1, fy: fy1, torque: t1, mass: m1, inertia_factor: i1, radius: r1, role: o1 },
         )
     }
 

@@ -65,9 +65,9 @@ pub fn open_piece(p: &mut ParticlePiece, dt: f64, opening: &Opening, kin: &[Kine
     let k = p.len();
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
     let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
-    let factors = &p.kick[..k];
+    let records = &kin[p.base..p.base + k];
     for q in 0..k {
-        let [dtfm, dtirotate] = factors[q];
+        let (dtfm, dtirotate) = (records[q].kick_v.get(), records[q].kick_omega.get());
         vx[q] += dtfm * fx[q];
         vy[q] += dtfm * fy[q];
         x[q] += dt * vx[q];
@@ -96,11 +96,11 @@ pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: 
     p.load_motion(kin);
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
     let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
-    let factors = &p.kick[..k];
+    let records = &kin[p.base..p.base + k];
     let open = next.is_some();
     let mut finite = true;
     for q in 0..k {
-        let [dtfm, dtirotate] = factors[q];
+        let (dtfm, dtirotate) = (records[q].kick_v.get(), records[q].kick_omega.get());
         vx[q] += dtfm * fx[q];
         vy[q] += dtfm * fy[q];
         om[q] += dtirotate * tq[q];

@@ -19,6 +19,10 @@
 //!    [`Kinematics`](crate::forces::Kinematics) records, and the largest displacements since
 //!    the list build and since the candidates were chosen ([`integrator::close_piece`]).
 //!
+//! From its first opening to its end a region's motion lives in the records (the close reads
+//! and writes nothing else of it); each thread writes its piece's motion back into the
+//! particle arrays as the region ends.
+//!
 //! A pair belongs to the piece of its i and has j > i, so only lower pieces write a piece's
 //! halo slots and read its halo records, and only in their crossing pairs: a thread need not
 //! wait for the pieces above it, nor for the rest of the lower pieces' passes. Both ends of a
@@ -534,9 +538,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let cross = wall.as_ref().map(|_| CrossPairs::of(list, &sim.particles.role));
     let wall_start: Option<TopWall> = wall.as_ref().map(|(w, _)| **w);
 
-    let mut kick = std::mem::take(&mut work.kick);
-    kick.resize(n, [0.0; 2]);
-    let particle_pieces = ParticlePiece::split(&mut sim.particles, &starts, &mut kick);
+    let particle_pieces = ParticlePiece::split(&mut sim.particles, &starts);
     let mut pair_pieces = Vec::with_capacity(threads);
     let mut contact_pieces: Vec<(CandidatePairs, &mut [f64], &mut [f64])> = Vec::with_capacity(threads);
     let (mut springs_rest, mut record_rest) = (&mut spring[..], &mut sim.pair_forces[..]);
@@ -828,7 +830,6 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     contact.offset = offset;
     work.contact = contact;
     sim.list.spring = spring;
-    work.kick = kick;
     sim.list.work = work;
     result
 }
