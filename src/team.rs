@@ -591,15 +591,16 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         let movers: Vec<usize> = if top.is_some() { (0..piece.len()).filter(|&q| piece.role[q] == Role::WallMoving).collect() } else { Vec::new() };
         let tap = cross.as_ref().map(|c| WallTap { slot_of: &c.slot_of[range.clone()], slots: &c.slots });
         let my_wall_slots = cross.as_ref().map(|c| &c.slots[c.slots_of(range.clone())]);
-        // the wall's half kick and drift, dx = V dt: its disks move at V in the opening (zero
-        // kick factors), x + dt V, as WallSystem::step's x + dx; the step's boxes follow it
-        // in the arrays (the region's first opening reads them) and in the records (the closes do)
+        // the wall's velocity for its disks, in the arrays (the region's first opening reads
+        // them) and in the records (the closes do)
         let set_velocity = |piece: &mut ParticlePiece, movers: &[usize], v: f64| {
             for &q in movers {
                 piece.vx[q] = v;
                 kin[piece.base + q].vx.set(v);
             }
         };
+        // the wall's half kick and drift, dx = V dt: its disks move at V in the opening (zero
+        // kick factors), x + dt V, as WallSystem::step's x + dx; the step's boxes follow it
         let open_wall = |piece: &mut ParticlePiece, top: &mut TopWall, boxes: &mut (LeesEdwards, LeesEdwards)| {
             top.half_kick(dt);
             let dx = top.drift(dt);
