@@ -83,7 +83,8 @@ pub fn open_piece(p: &mut ParticlePiece, dt: f64, opening: &Opening, kin: &[Kine
 /// instead of two. The motion comes from the piece's kinematics records, which hold it in a
 /// region of steps (the usual case, [`close_and_open`], leaves the arrays as they were at the
 /// region's start; [`ParticlePiece::load_motion`] brings them up to date), and goes back into
-/// them. Returns whether every velocity and spin is finite after the close, and the next
+/// them; without `next` (a region's last step) the close is on the arrays, which then hold the
+/// motion at the region's end. Returns whether every velocity and spin is finite after the close, and the next
 /// step's displacements (`None` without `next`). With `next` the forces and torques are left
 /// zeroed, ready for the next pair pass.
 pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: &[Kinematics]) -> (bool, Option<Displacements>) {
@@ -116,8 +117,6 @@ pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: 
     }
     if open {
         p.clear_forces();
-    } else {
-        store_motion(&kin[p.base..p.base + k], p.x, p.y, p.vx, p.vy, p.omega);
     }
     (finite, next.map(|o| finish_opening(p, o, kin)))
 }

@@ -21,7 +21,7 @@
 //!
 //! From its first opening to its end a region's motion lives in the records (the close reads
 //! and writes nothing else of it); each thread writes its piece's motion back into the
-//! particle arrays as the region ends.
+//! particle arrays as the region ends (its last step closes on the arrays).
 //!
 //! A pair belongs to the piece of its i and has j > i, so only lower pieces write a piece's
 //! halo slots and read its halo records, and only in their crossing pairs: a thread need not
@@ -669,12 +669,15 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             if moved.is_some() {
                 // every thread decides alike, from the shared flags and maxima
                 if finite_now.iter().any(|f| !f.load(Ordering::Relaxed)) {
-                    // the last step left a non-finite velocity (this step's opening is done)
+                    // the last step left a non-finite velocity (this step's opening is done);
+                    // the motion of the region's steps is in the records (integrator::close_piece)
+                    piece.load_motion(kin);
                     break Region { steps: done, exit: Exit::NonFinite, boundary: b };
                 }
                 let u2 = max_u2.iter().map(SharedF64::get).fold(0.0, f64::max);
                 let list_strain = reference_xy.map(|(_, _, offset0)| forces_box.strain_since(offset0));
                 if list_strain.is_none_or(|dgamma| neighbours::rebuild_due(u2, dgamma, r_list, skin)) {
+                    piece.load_motion(kin);
                     break Region { steps: done, exit: Exit::Rebuild, boundary: forces_box.clone() };
                 }
                 let s2 = max_s2.iter().map(SharedF64::get).fold(0.0, f64::max);
@@ -805,8 +808,6 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             forces_zeroed = true;
         };
         candidates.store_springs(springs);
-        // the motion of the region's steps lives in the records (integrator::close_piece)
-        piece.load_motion(kin);
         let busy_s = clock.elapsed().saturating_sub(waits.0).as_secs_f64();
         (region, candidates, offset_s, (top, trace), [busy_s, waits.0.as_secs_f64()])
     };
