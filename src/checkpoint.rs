@@ -177,6 +177,7 @@ pub fn read_simulation(g: &hdf5::Group, file: &Path) -> Result<Simulation> {
         lammps_tilt_lag: attr_u64(g, "lammps_tilt_lag", file)? != 0,
         execution: crate::forces::Execution::Parallel,
         close_in_sweep_from: crate::team::CLOSE_IN_SWEEP_FROM,
+        prefetch_from: crate::team::prefetch_from(),
     })
 }
 

@@ -308,6 +308,9 @@ pub struct PairContext<'a> {
     pub law: ContactLaw,
     pub dt: f64,
     pub advance_history: bool,
+    /// Ask for the lines of the j particles [`PREFETCH_PAIRS`] pairs ahead ([`prefetch_targets`]):
+    /// set for systems beyond the last-level cache ([`crate::simulation::Simulation::prefetch_from`]).
+    pub prefetch: bool,
 }
 
 impl<'a> PairContext<'a> {
@@ -324,6 +327,7 @@ impl<'a> PairContext<'a> {
             law: *law,
             dt,
             advance_history,
+            prefetch: false,
         }
     }
 }
@@ -872,6 +876,9 @@ pub fn pair_piece_in<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &
     while start < count {
         let end = count.min(start + BLOCK);
         let block = pairs.block(start, end);
+        if c.prefetch {
+            prefetch_targets(kin, acc, &pairs.j[count.min(start + PREFETCH_PAIRS)..count.min(end + PREFETCH_PAIRS)]);
+        }
         let index_of = |u: usize| block.index.map_or(start + u, |x| x[u] as usize);
         let len = block.len();
         // the register groups and the exact redo below read the records unchecked
@@ -948,6 +955,39 @@ pub fn pair_piece_in<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &
         }
         start = end;
     }
+}
+
+/// How far ahead of its block the pair pass asks for its pairs' lines: two blocks. At 512000
+/// disks one and eight blocks gained less (docs/speed-log.md, thirty-third session).
+const PREFETCH_PAIRS: usize = 2 * BLOCK;
+
+/// Ask for the cache lines that the pairs with these j will read and add to: each j's record
+/// and force sums (a hint; no value changes). The j of the next cell row are first met a row
+/// of particles ahead of their i; beyond the last-level cache their records and sums come from
+/// memory, and the hardware's prefetchers, which follow the pass's streams, do not ask for them
+/// (the pass's loads of records took a third of its samples at 512000 disks).
+#[inline(always)]
+fn prefetch_targets(kin: &[Kinematics], acc: &Accumulator, j: &[u32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        // addresses by wrapping arithmetic, unchecked: a j beyond the piece (a crossing pair,
+        // summed in slots) names a line the pass does not need, which costs a wasted request
+        let records = kin.as_ptr();
+        let sums = [acc.fx.as_ptr(), acc.fy.as_ptr(), acc.torque.as_ptr()].map(|a| a.wrapping_sub(acc.base));
+        for &q in j {
+            let q = q as usize;
+            // SAFETY: a prefetch neither reads nor writes memory, and faults on no address
+            unsafe {
+                _mm_prefetch::<_MM_HINT_T0>(records.wrapping_add(q).cast());
+                for s in sums {
+                    _mm_prefetch::<_MM_HINT_T0>(s.wrapping_add(q).cast());
+                }
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (kin, acc, j);
 }
 
 #[inline(always)]
@@ -1731,7 +1771,7 @@ mod tests {
     }
 
     fn context(law: ContactLaw, advance_history: bool) -> PairContext<'static> {
-        PairContext { i: &[], j: &[], image_x: &[], image_y: &[], lx: 2.5, ly: 2.5, offset: 0.4, vjump: 0.05, law, dt: 0.05, advance_history }
+        PairContext { i: &[], j: &[], image_x: &[], image_y: &[], lx: 2.5, ly: 2.5, offset: 0.4, vjump: 0.05, law, dt: 0.05, advance_history, prefetch: false }
     }
 
     /// Both kernels, the AVX2 register groups and the generic block kernel, on one block of

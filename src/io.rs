@@ -128,6 +128,19 @@ impl Machine {
             }
         })
     }
+
+    /// The size of the highest level of cache in [`Machine::caches`], in bytes; None where
+    /// sysfs gives none, or not its size.
+    pub fn last_level_cache_bytes(&self) -> Option<usize> {
+        let level = |c: &&String| c.strip_prefix('L')?.split_once(' ')?.0.trim_end_matches('d').parse::<u32>().ok();
+        let last = self.caches.iter().filter(|c| level(c).is_some()).max_by_key(|c| level(c))?;
+        let size = last.split_once(' ')?.1;
+        let (digits, unit) = match size.strip_suffix('K') {
+            Some(d) => (d, 1 << 10),
+            None => size.strip_suffix('M').map_or((size, 1), |d| (d, 1 << 20)),
+        };
+        Some(digits.parse::<usize>().ok()? * unit)
+    }
 }
 
 impl std::fmt::Display for Machine {
@@ -241,5 +254,16 @@ mod tests {
         assert_eq!(cpu_of("model name\t: Some CPU\n").as_deref(), Some("Some CPU"));
         // an aarch64 /proc/cpuinfo has no model name: nothing is made up
         assert_eq!(cpu_of("processor\t: 0\nBogoMIPS\t: 50.00\nCPU part\t: 0xd0c\n"), None);
+    }
+
+    #[test]
+    fn the_last_level_cache_is_the_highest_level_listed() {
+        let machine = |caches: &[&str]| Machine { cpu: None, logical_cpus: 2, caches: caches.iter().map(|c| c.to_string()).collect() };
+        // a larger L2 than the L3 (as no machine has) to show that the level decides
+        assert_eq!(machine(&["L1d 48K", "L3 32768K", "L2 65536K"]).last_level_cache_bytes(), Some(32 << 20));
+        assert_eq!(machine(&["L1d 32K", "L2 2M"]).last_level_cache_bytes(), Some(2 << 20));
+        // an L2 of unknown size: not the L1's size instead
+        assert_eq!(machine(&["L1d 32K", "L2 size not given"]).last_level_cache_bytes(), None);
+        assert_eq!(machine(&[]).last_level_cache_bytes(), None);
     }
 }

@@ -38,6 +38,10 @@ pub struct Simulation {
     /// pass ([`crate::team::CLOSE_IN_SWEEP_FROM`], the default); the bits are the same either
     /// way, so this is only a speed setting (tests lower it to run that path on small systems).
     pub close_in_sweep_from: usize,
+    /// Systems of at least this many particles prefetch their pairs' lines in the pair pass
+    /// ([`crate::team::prefetch_from`], the default, from the last-level cache); a speed
+    /// setting like the one above.
+    pub prefetch_from: usize,
 }
 
 impl Simulation {
@@ -87,6 +91,7 @@ impl Simulation {
             execution: Execution::Parallel,
             lammps_tilt_lag: false,
             close_in_sweep_from: crate::team::CLOSE_IN_SWEEP_FROM,
+            prefetch_from: crate::team::prefetch_from(),
         };
         sim.list.rebuild(&mut sim.particles, &mut sim.boundary);
         sim.compute_forces(false);

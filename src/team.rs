@@ -533,6 +533,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let reference_xy = (list.x0.len() == n).then_some((&list.x0[..], &list.y0[..], list.offset0));
     let (r_list, skin) = (list.r_list, list.skin);
     let close_in_sweep_from = sim.close_in_sweep_from;
+    let prefetch = n >= sim.prefetch_from;
 
     // the pairs that join the top wall to the rest, whose forces move it
     let cross = wall.as_ref().map(|_| CrossPairs::of(list, &sim.particles.role));
@@ -686,7 +687,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             }
             // the per-pair results are kept for the last step (what measurements read)
             let last = done + 1 == steps;
-            let ctx = PairContext::new(list, forces_box, &law, dt, true);
+            let mut ctx = PairContext::new(list, forces_box, &law, dt, true);
+            ctx.prefetch = prefetch;
             if !forces_zeroed {
                 piece.clear_forces();
             }
@@ -956,6 +958,25 @@ fn spin_recv_or_end<T>(r: &std::sync::mpsc::Receiver<T>) -> Option<T> {
 /// 0.93-0.95 at 32000, 0.93 at 512000 on one thread (docs/speed-log.md). Set
 /// [`crate::simulation::Simulation::close_in_sweep_from`] to use it.
 pub const CLOSE_IN_SWEEP_FROM: usize = usize::MAX;
+
+/// The heap bytes a particle of the race's scene takes (`fricjam bench --scaling --json`,
+/// `bytes_per_particle`: 573 on one thread, thirty-second session), rounded up.
+const STATE_BYTES_PER_PARTICLE: usize = 576;
+
+/// The last-level cache assumed where Linux does not give one: the size of the machines' L3
+/// that these figures come from.
+const ASSUMED_LAST_LEVEL_CACHE: usize = 32 << 20;
+
+/// Systems of at least this many particles prefetch in their pair pass
+/// ([`PairContext::prefetch`]): those whose state outgrows the last-level cache (CPU 0's, from
+/// sysfs; [`ASSUMED_LAST_LEVEL_CACHE`] where there is none), 58254 particles with a 32 MiB L3.
+/// The bits are the same either way. In turns in one process on the Zen 5 machine of the
+/// thirty-third session (32 MiB L3, one thread), prefetching ran 1.25-1.47x as fast at 512000
+/// disks, 1.05 at 128000, but 0.91 at 32000 and 0.97 at 8000, whose state the cache holds
+/// (docs/speed-log.md).
+pub fn prefetch_from() -> usize {
+    crate::io::Machine::this().last_level_cache_bytes().unwrap_or(ASSUMED_LAST_LEVEL_CACHE) / STATE_BYTES_PER_PARTICLE
+}
 
 /// Pairs of a pair pass between two looks at which particles it has completed.
 const SWEEP_PAIRS: usize = 4 * forces::BLOCK;

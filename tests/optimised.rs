@@ -1,5 +1,5 @@
 //! The optimised step (fused passes, blocked kernel, scatter with halo slots, multi-step
-//! parallel regions, the close inside the pair pass) must equal the straightforward one (`Simulation::step_reference`: serial separate passes,
+//! parallel regions, the close inside the pair pass, the pair pass's prefetch) must equal the straightforward one (`Simulation::step_reference`: serial separate passes,
 //! `contact::frictional_reference`, branchy gather) bit for bit, over sheared frictional runs
 //! with many list rebuilds, sliding contacts and Lees-Edwards crossings.
 
@@ -39,11 +39,15 @@ fn optimised_step_equals_reference_step_bit_for_bit() {
         let mut reference = base.clone().with_execution(Execution::Serial);
         let mut serial = base.clone().with_execution(Execution::Serial);
         let mut parallel = base.clone().with_execution(Execution::AllThreads);
+        // the pair pass's prefetch (team::prefetch_from, off below the last-level cache's
+        // size), on 3 threads and on 1: a hint, so only the path's own slips could show
+        parallel.prefetch_from = 0;
         // the close inside the pair pass (team::CLOSE_IN_SWEEP_FROM), on 3 threads and on 1
         let mut swept = base.clone().with_execution(Execution::AllThreads);
         swept.close_in_sweep_from = 0;
         let mut swept_serial = base.clone().with_execution(Execution::Serial);
         swept_serial.close_in_sweep_from = 0;
+        swept_serial.prefetch_from = 0;
         // a lopsided cut among the threads (the default one follows their measured speeds)
         let mut lopsided = base.clone().with_execution(Execution::AllThreads);
         lopsided.list.work.cut.mode = CutMode::Shares(vec![0.15, 0.6, 0.25]);
