@@ -971,9 +971,9 @@ const ASSUMED_LAST_LEVEL_CACHE: usize = 32 << 20;
 /// ([`PairContext::prefetch`]): those whose state outgrows the last-level cache (CPU 0's, from
 /// sysfs; [`ASSUMED_LAST_LEVEL_CACHE`] where there is none), 58254 particles with a 32 MiB L3.
 /// The bits are the same either way. In turns in one process on the Zen 5 machine of the
-/// thirty-third session (32 MiB L3, one thread), prefetching ran 1.25-1.47x as fast at 512000
-/// disks, 1.05 at 128000, but 0.91 at 32000 and 0.97 at 8000, whose state the cache holds
-/// (docs/speed-log.md).
+/// thirty-third session (32 MiB L3, one thread; medians of 10-12 rounds), prefetching ran
+/// 1.09-1.14x as fast at 512000 disks and 1.22-1.24x at 72000 and 128000, but 0.96x at 32000 and
+/// at 8000, whose state the cache holds (docs/speed-log.md).
 pub fn prefetch_from() -> usize {
     crate::io::Machine::this().last_level_cache_bytes().unwrap_or(ASSUMED_LAST_LEVEL_CACHE) / STATE_BYTES_PER_PARTICLE
 }
