@@ -905,7 +905,7 @@ pub fn scaling_with(req: &BenchRequest, sizes: &[usize], serial: bool, plan: Sca
                 pairs_per_particle: sim.list.len() as f64 / n as f64,
                 prepare_s,
                 window_state_hash,
-                prefetch: n >= sim.prefetch_from,
+                prefetch: sim.prefetches(),
             }
         })
         .collect())

@@ -98,6 +98,12 @@ impl Simulation {
         Ok(sim)
     }
 
+    /// Whether this system's pair pass prefetches (at least [`Simulation::prefetch_from`]
+    /// particles): the one rule the step and `fricjam bench` both read.
+    pub fn prefetches(&self) -> bool {
+        self.particles.len() >= self.prefetch_from
+    }
+
     pub fn with_execution(mut self, exec: Execution) -> Self {
         self.execution = exec;
         self

@@ -533,7 +533,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let reference_xy = (list.x0.len() == n).then_some((&list.x0[..], &list.y0[..], list.offset0));
     let (r_list, skin) = (list.r_list, list.skin);
     let close_in_sweep_from = sim.close_in_sweep_from;
-    let prefetch = n >= sim.prefetch_from;
+    let prefetch = sim.prefetches();
 
     // the pairs that join the top wall to the rest, whose forces move it
     let cross = wall.as_ref().map(|_| CrossPairs::of(list, &sim.particles.role));
