@@ -750,8 +750,10 @@ pub struct ScalingRow {
     pub prepare_s: f64,
     /// State hash at the window's end: the same for every repeat of every round.
     pub window_state_hash: String,
-    /// Whether the pair pass prefetched at this size ([`crate::team::prefetch_from`]).
+    /// Whether the pair pass prefetched at this size, and whether it closed the particles
+    /// (the sweep) ([`crate::team::beyond_cache_from`]).
     pub prefetch: bool,
+    pub sweep: bool,
 }
 
 pub const SCALING_N: [usize; 5] = [2000, 8000, 32000, 128000, 512000];
@@ -906,6 +908,7 @@ pub fn scaling_with(req: &BenchRequest, sizes: &[usize], serial: bool, plan: Sca
                 prepare_s,
                 window_state_hash,
                 prefetch: sim.prefetches(),
+                sweep: sim.closes_in_sweep(),
             }
         })
         .collect())
@@ -1125,7 +1128,7 @@ mod tests {
     use super::*;
 
     fn row(n: usize, rounds: &[f64]) -> ScalingRow {
-        ScalingRow { n, steps: 0, window_repeats: 1, atom_steps_per_s: 0.0, rounds_atom_steps_per_s: rounds.to_vec(), bytes_per_particle: 0.0, list_builds: 0, pairs_per_particle: 0.0, prepare_s: 0.0, window_state_hash: String::new(), prefetch: false }
+        ScalingRow { n, steps: 0, window_repeats: 1, atom_steps_per_s: 0.0, rounds_atom_steps_per_s: rounds.to_vec(), bytes_per_particle: 0.0, list_builds: 0, pairs_per_particle: 0.0, prepare_s: 0.0, window_state_hash: String::new(), prefetch: false, sweep: false }
     }
 
     #[test]

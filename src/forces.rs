@@ -381,12 +381,15 @@ pub struct PairSet<'a, T: ImageCode = f64> {
     pub image_y: &'a [T],
     pub code: &'a [[u32; 2]],
     pub index: Option<&'a [u32]>,
+    /// The j of the pairs the pass runs after this set's last, as far as known (only for the
+    /// prefetch: a set cut into blocks asks for the next block's lines before it starts).
+    pub ahead: &'a [u32],
 }
 
 impl<'a> PairSet<'a> {
     /// Every pair of the list, in order, with no halo codes.
     pub fn all(list: &'a PairList) -> Self {
-        PairSet { i: &list.i, j: &list.j, image_x: &list.image_x, image_y: &list.image_y, code: &[], index: None }
+        PairSet { i: &list.i, j: &list.j, image_x: &list.image_x, image_y: &list.image_y, code: &[], index: None, ahead: &[] }
     }
 }
 
@@ -399,10 +402,12 @@ impl<'a, T: ImageCode> PairSet<'a, T> {
         self.i.is_empty()
     }
 
-    /// The pairs [start, end) of the set (their record index stays the set's).
+    /// The pairs [start, end) of the set (their record index stays the set's; the set's pairs
+    /// after them are what follows them).
     pub fn block(&self, start: usize, end: usize) -> PairSet<'a, T> {
         let code = if self.code.is_empty() { self.code } else { &self.code[start..end] };
-        PairSet { i: &self.i[start..end], j: &self.j[start..end], image_x: &self.image_x[start..end], image_y: &self.image_y[start..end], code, index: self.index.map(|x| &x[start..end]) }
+        let ahead = if end < self.len() { &self.j[end..] } else { self.ahead };
+        PairSet { i: &self.i[start..end], j: &self.j[start..end], image_x: &self.image_x[start..end], image_y: &self.image_y[start..end], code, index: self.index.map(|x| &x[start..end]), ahead }
     }
 }
 
@@ -478,7 +483,7 @@ impl CandidatePairs {
     pub fn pairs_and_springs(&mut self) -> (PairSet<'_, i8>, &mut [[f64; 2]]) {
         let n = self.len;
         let code = if self.coded { &self.code[..n] } else { &[] };
-        (PairSet { i: &self.i[..n], j: &self.j[..n], image_x: &self.image_x[..n], image_y: &self.image_y[..n], code, index: Some(&self.index[..n]) }, &mut self.spring[..n])
+        (PairSet { i: &self.i[..n], j: &self.j[..n], image_x: &self.image_x[..n], image_y: &self.image_y[..n], code, index: Some(&self.index[..n]), ahead: &[] }, &mut self.spring[..n])
     }
 
     /// Take the candidates' springs from the range's springs.
@@ -877,7 +882,11 @@ pub fn pair_piece_in<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &
         let end = count.min(start + BLOCK);
         let block = pairs.block(start, end);
         if c.prefetch {
-            prefetch_targets(kin, acc, &pairs.j[count.min(start + PREFETCH_PAIRS)..count.min(end + PREFETCH_PAIRS)]);
+            // the pairs PREFETCH_PAIRS on: the set's own, then those after it
+            let (from, to) = (start + PREFETCH_PAIRS, end + PREFETCH_PAIRS);
+            prefetch_targets(kin, acc, &pairs.j[count.min(from)..count.min(to)]);
+            let beyond = pairs.ahead.len();
+            prefetch_targets(kin, acc, &pairs.ahead[from.saturating_sub(count).min(beyond)..to.saturating_sub(count).min(beyond)]);
         }
         let index_of = |u: usize| block.index.map_or(start + u, |x| x[u] as usize);
         let len = block.len();
@@ -1780,7 +1789,7 @@ mod tests {
     #[test]
     fn register_groups_give_the_generic_kernels_bits() {
         let (kin, i, j, imx, imy, springs) = sample_block();
-        let pairs = PairSet { i: &i, j: &j, image_x: &imx, image_y: &imy, code: &[], index: None };
+        let pairs = PairSet { i: &i, j: &j, image_x: &imx, image_y: &imy, code: &[], index: None, ahead: &[] };
         for (law, advance) in laws().into_iter().flat_map(|law| [(law, true), (law, false)]) {
             let c = context(law, advance);
             // the register groups, with the list's f64 image numbers and the candidates' i8 codes
@@ -1802,7 +1811,7 @@ mod tests {
             }
             let (lanes_block, lanes_springs) = groups(&c, &kin, &pairs, &springs);
             let (code_x, code_y): (Vec<i8>, Vec<i8>) = (imx.iter().map(|&n| image_code(n)).collect(), imy.iter().map(|&n| image_code(n)).collect());
-            let coded = PairSet { i: &i, j: &j, image_x: &code_x, image_y: &code_y, code: &[], index: None };
+            let coded = PairSet { i: &i, j: &j, image_x: &code_x, image_y: &code_y, code: &[], index: None, ahead: &[] };
             let (coded_block, coded_springs) = groups(&c, &kin, &coded, &springs);
             assert_eq!((coded_block.touching_bits, coded_block.check_bits), (lanes_block.touching_bits, lanes_block.check_bits));
             for u in 0..BLOCK {
@@ -1855,7 +1864,7 @@ mod tests {
         assert_eq!(longest_slot_free(&code[3..4]), 0..0);
         let i: Vec<u32> = (0..12).collect();
         let images = vec![0i8; 12];
-        let pairs = PairSet { i: &i, j: &i, image_x: &images, image_y: &images, code: &code, index: None };
+        let pairs = PairSet { i: &i, j: &i, image_x: &images, image_y: &images, code: &code, index: None, ahead: &[] };
         for (start, end) in [(0, 12), (5, 7), (0, 5), (8, 12), (9, 12), (0, 0)] {
             let mut parts = Vec::new();
             by_slot_free(&pairs, start, end, &(4..9), |set, r| {
@@ -1878,7 +1887,7 @@ mod tests {
     fn a_pair_beyond_the_records_panics() {
         let (kin, i, mut j, imx, imy, mut springs) = sample_block();
         j[9] = kin.len() as u32;
-        let pairs = PairSet { i: &i, j: &j, image_x: &imx, image_y: &imy, code: &[], index: None };
+        let pairs = PairSet { i: &i, j: &j, image_x: &imx, image_y: &imy, code: &[], index: None, ahead: &[] };
         let (mut fx, mut fy, mut torque) = (vec![0.0; kin.len() + 1], vec![0.0; kin.len() + 1], vec![0.0; kin.len() + 1]);
         let mut acc = Accumulator { base: 0, fx: &mut fx, fy: &mut fy, torque: &mut torque, slots: &[], wall: None };
         pair_piece(&context(ContactLaw::default(), true), &kin, &pairs, &mut springs, &mut acc, &mut []);
@@ -1891,7 +1900,7 @@ mod tests {
     #[test]
     fn exact_groups_give_the_exact_kernels_bits() {
         let (kin, i, j, imx, imy, springs) = sample_block();
-        let pairs = PairSet { i: &i, j: &j, image_x: &imx, image_y: &imy, code: &[], index: None };
+        let pairs = PairSet { i: &i, j: &j, image_x: &imx, image_y: &imy, code: &[], index: None, ahead: &[] };
         for (law, advance) in laws().into_iter().flat_map(|law| [(law, true), (law, false)]) {
             let c = context(law, advance);
             let touches = |u: usize| {

@@ -90,7 +90,7 @@ pub fn open_piece(p: &mut ParticlePiece, dt: f64, opening: &Opening, kin: &[Kine
 pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: &[Kinematics]) -> (bool, Option<Displacements>) {
     let k = p.len();
     if let Some(&Opening { list: Some(list), candidates: Some(candidates) }) = next {
-        let (finite, moved) = close_and_open(p, dt, list, candidates, kin, 0..k);
+        let (finite, moved) = close_and_open(p, dt, list, candidates, kin, 0..k, &mut CloseStretch::default());
         return (finite, Some(moved));
     }
     // the rare case (a region's last step, no reference yet): on the arrays
@@ -135,21 +135,20 @@ const CLOSE_STRETCH: usize = 256;
 /// written, and the written lines' fills). The team closes a piece in several ranges as its
 /// pair pass completes them ([`crate::team`]); the flag and the maxima of the ranges combine by
 /// `&&` and `max`, so any cut gives the bits of one call on the whole piece.
-pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64], &[f64], f64), (xs, ys, strains): (&[f64], &[f64], f64), kin: &[Kinematics], range: std::ops::Range<usize>) -> (bool, Displacements) {
+pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64], &[f64], f64), (xs, ys, strains): (&[f64], &[f64], f64), kin: &[Kinematics], range: std::ops::Range<usize>, motion: &mut CloseStretch) -> (bool, Displacements) {
     crate::forces::align_frame!();
     let k = p.len();
     let (fx, fy, tq) = (&mut p.fx[..k], &mut p.fy[..k], &mut p.torque[..k]);
     let (x0, y0, xs, ys) = (&x0[..k], &y0[..k], &xs[..k], &ys[..k]);
     // the region's first opening stored the radii, its start the kick factors
     let records = &kin[p.base..p.base + k];
-    let mut motion = Stretch::default();
     // the maxima as bit patterns: a sum of squares is +0, positive or NaN, and the bits of
     // non-negative doubles order as their values; an integer max vectorises, f64::max does not
     let (mut bad, mut list, mut candidates) = (0u8, 0u64, 0u64);
     for from in range.clone().step_by(CLOSE_STRETCH) {
         let to = range.end.min(from + CLOSE_STRETCH);
         let len = to - from;
-        let Stretch { x, y, vx, vy, omega, kick_v, kick_omega } = &mut motion;
+        let CloseStretch { x, y, vx, vy, omega, kick_v, kick_omega } = &mut *motion;
         let [x, y, vx, vy, om, kick_v, kick_omega] = [x, y, vx, vy, omega, kick_v, kick_omega].map(|a| &mut a[..len]);
         load_motion(&records[from..to], [&mut *x, &mut *y, &mut *vx, &mut *vy, &mut *om, &mut *kick_v, &mut *kick_omega]);
         let (fx, fy, tq) = (&mut fx[from..to], &mut fy[from..to], &mut tq[from..to]);
@@ -175,9 +174,12 @@ pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64]
     (bad == 0, Displacements { list: f64::from_bits(list), candidates: f64::from_bits(candidates) })
 }
 
-/// One stretch's motion on the stack, each array on cache lines of its own.
+/// One stretch's motion for [`close_and_open`], each array on cache lines of its own: scratch
+/// whose contents do not carry from one call to the next. A caller that closes a piece in many
+/// short ranges (the sweep, [`crate::team`]) keeps one, as its zeroing costs as much as a
+/// short range's close.
 #[repr(C, align(64))]
-struct Stretch {
+pub struct CloseStretch {
     x: [f64; CLOSE_STRETCH],
     y: [f64; CLOSE_STRETCH],
     vx: [f64; CLOSE_STRETCH],
@@ -187,9 +189,9 @@ struct Stretch {
     kick_omega: [f64; CLOSE_STRETCH],
 }
 
-impl Default for Stretch {
+impl Default for CloseStretch {
     fn default() -> Self {
-        Stretch { x: [0.0; CLOSE_STRETCH], y: [0.0; CLOSE_STRETCH], vx: [0.0; CLOSE_STRETCH], vy: [0.0; CLOSE_STRETCH], omega: [0.0; CLOSE_STRETCH], kick_v: [0.0; CLOSE_STRETCH], kick_omega: [0.0; CLOSE_STRETCH] }
+        CloseStretch { x: [0.0; CLOSE_STRETCH], y: [0.0; CLOSE_STRETCH], vx: [0.0; CLOSE_STRETCH], vy: [0.0; CLOSE_STRETCH], omega: [0.0; CLOSE_STRETCH], kick_v: [0.0; CLOSE_STRETCH], kick_omega: [0.0; CLOSE_STRETCH] }
     }
 }
 

@@ -34,13 +34,17 @@ pub struct Simulation {
     /// Only for exact trajectory cross-checks against LAMMPS (`fricjam validate`); the default
     /// uses the offset of the current positions.
     pub lammps_tilt_lag: bool,
-    /// Pieces (a thread's particles) at least this large close their particles inside the pair
-    /// pass ([`crate::team::CLOSE_IN_SWEEP_FROM`], the default); the bits are the same either
-    /// way, so this is only a speed setting (tests lower it to run that path on small systems).
+    /// Systems of at least this many particles close their particles inside the pair pass
+    /// ([`crate::team::beyond_cache_from`], the default, from the last-level cache); the bits
+    /// are the same either way, so this is only a speed setting (tests lower it to run that
+    /// path on small systems).
     pub close_in_sweep_from: usize,
+    /// Pairs of such a pair pass between two looks at which particles it has completed
+    /// ([`crate::team::SWEEP_PAIRS`], the default); a speed setting (tests lower it so that a
+    /// small system's pass has many).
+    pub sweep_pairs: usize,
     /// Systems of at least this many particles prefetch their pairs' lines in the pair pass
-    /// ([`crate::team::prefetch_from`], the default, from the last-level cache); a speed
-    /// setting like the one above.
+    /// ([`crate::team::beyond_cache_from`], the default); a speed setting like the ones above.
     pub prefetch_from: usize,
 }
 
@@ -90,8 +94,9 @@ impl Simulation {
             pair_forces: Vec::new(),
             execution: Execution::Parallel,
             lammps_tilt_lag: false,
-            close_in_sweep_from: crate::team::CLOSE_IN_SWEEP_FROM,
-            prefetch_from: crate::team::prefetch_from(),
+            close_in_sweep_from: crate::team::beyond_cache_from(),
+            sweep_pairs: crate::team::SWEEP_PAIRS,
+            prefetch_from: crate::team::beyond_cache_from(),
         };
         sim.list.rebuild(&mut sim.particles, &mut sim.boundary);
         sim.compute_forces(false);
@@ -102,6 +107,12 @@ impl Simulation {
     /// particles): the one rule the step and `fricjam bench` both read.
     pub fn prefetches(&self) -> bool {
         self.particles.len() >= self.prefetch_from
+    }
+
+    /// Whether this system closes its particles inside the pair pass (at least
+    /// [`Simulation::close_in_sweep_from`] particles), read as [`Simulation::prefetches`].
+    pub fn closes_in_sweep(&self) -> bool {
+        self.particles.len() >= self.close_in_sweep_from
     }
 
     pub fn with_execution(mut self, exec: Execution) -> Self {

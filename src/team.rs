@@ -32,8 +32,9 @@
 //! thread that runs ahead into its close does not overwrite what a slower one is still reading. With a top wall, whose force sums every thread's cross pairs, a full
 //! barrier follows the pair pass.
 //!
-//! A piece of at least `Simulation::close_in_sweep_from` particles (none by default:
-//! [`CLOSE_IN_SWEEP_FROM`]) does pass 2 for its interior particles inside pass 1: the pairs run
+//! In a system of at least `Simulation::close_in_sweep_from` particles (by default those beyond
+//! the last-level cache, [`beyond_cache_from`]), each piece does pass 2 for its interior
+//! particles inside pass 1, every [`SWEEP_PAIRS`] pairs (the sweep): the pairs run
 //! in order of i and always have j > i, so a particle before the next pair's i has all its
 //! forces, and is closed and opened while its data is still in cache; its halo particles follow
 //! the pass signals. Other threads read only halo records, so moving an interior particle early
@@ -532,7 +533,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let start_box = sim.boundary.clone();
     let reference_xy = (list.x0.len() == n).then_some((&list.x0[..], &list.y0[..], list.offset0));
     let (r_list, skin) = (list.r_list, list.skin);
-    let close_in_sweep_from = sim.close_in_sweep_from;
+    let (sweep_close, sweep_pairs) = (sim.closes_in_sweep(), sim.sweep_pairs.max(1));
     let prefetch = sim.prefetches();
 
     // the pairs that join the top wall to the rest, whose forces move it
@@ -626,7 +627,6 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             (forces_box, next)
         };
         let pieces = piece.base..piece.base + piece.len();
-        let sweep_close = piece.len() >= close_in_sweep_from;
         let (interior, halo) = if sweep_close { piece_runs(halo_start, piece.base, piece.len()) } else { Default::default() };
         let mut scratch = forces::Block::new();
         // this thread's contact candidates, with the positions and offset they were chosen at
@@ -651,6 +651,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             let moved = integrator::open_piece(&mut piece, dt, &opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o))), kin);
             (boxes, Some(moved))
         };
+        // the sweep's closes share one scratch stretch
+        let mut stretch = Box::<integrator::CloseStretch>::default();
         // the forces are zeroed by the close of the step before (not at the region's start)
         let mut forces_zeroed = false;
         // the set of maxima and flags this step's barrier publishes
@@ -711,24 +713,27 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             let candidates_free = candidates.slot_free();
             let (pairs, candidate_springs) = candidates.pairs_and_springs();
             let all = pairs.len();
+            // the other candidates follow the crossing ones
+            let crossing_first = forces::PairSet { ahead: &pairs.j[..crossing], ..pairs.block(crossing, all) };
             if let (false, None, Some(_), Some(o), true) = (last, top.as_ref(), piece_reference, offset_s, sweep_close) {
                 // the pair pass with the close of this step and the opening of the next behind
                 // it (Lees-Edwards: the next step's box does not depend on the forces)
                 let upcoming = plan(next_box);
                 let next = opening(&upcoming.0, piece_reference, Some((&xs[..], &ys[..], o)));
                 let (Some(list_reference), Some(candidate_reference)) = (next.list, next.candidates) else { unreachable!("both references given") };
-                let close = |piece: &mut ParticlePiece, run: std::ops::Range<usize>, (ok, moved): (bool, Displacements)| {
-                    let (f, m) = integrator::close_and_open(piece, dt, list_reference, candidate_reference, kin, run);
+                let motion = &mut *stretch;
+                let mut close = |piece: &mut ParticlePiece, run: std::ops::Range<usize>, (ok, moved): (bool, Displacements)| {
+                    let (f, m) = integrator::close_and_open(piece, dt, list_reference, candidate_reference, kin, run, motion);
                     (ok && f, moved.max(m))
                 };
                 let mut closed = (true, Displacements { list: 0.0, candidates: 0.0 });
-                forces::pair_piece_in(&ctx, kin, &pairs.block(crossing, all), &mut candidate_springs[crossing..], &mut piece.accumulator(slots), &mut [], &mut scratch);
+                forces::pair_piece_in(&ctx, kin, &crossing_first, &mut candidate_springs[crossing..], &mut piece.accumulator(slots), &mut [], &mut scratch);
                 signals.crossing_done(k, passes + 1);
                 let mut sweep = Sweep::new(&interior);
                 let count = crossing;
                 let mut start = 0;
                 loop {
-                    let end = count.min(start + SWEEP_PAIRS);
+                    let end = count.min(start + sweep_pairs);
                     let mut acc = piece.accumulator(slots);
                     forces::by_slot_free(&pairs, start, end, &candidates_free, |set, r| forces::pair_piece_in(&ctx, kin, &set, &mut candidate_springs[r], &mut acc, &mut [], &mut scratch));
                     // pairs run in order of i, and j > i: the particles before the next pair's
@@ -759,7 +764,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             let mine = piece.base..piece.base + piece.len();
             let mut acc = piece.accumulator(slots);
             acc.wall = tap;
-            forces::pair_piece_in(&ctx, kin, &pairs.block(crossing, all), &mut candidate_springs[crossing..], &mut acc, &mut *record, &mut scratch);
+            forces::pair_piece_in(&ctx, kin, &crossing_first, &mut candidate_springs[crossing..], &mut acc, &mut *record, &mut scratch);
             if top.is_none() {
                 signals.crossing_done(k, passes + 1);
             }
@@ -948,17 +953,6 @@ fn spin_recv_or_end<T>(r: &std::sync::mpsc::Receiver<T>) -> Option<T> {
     r.recv().ok()
 }
 
-/// Pieces of at least this many particles close each step's particles in its pair pass, as
-/// soon as their pairs are done (while their forces and records are in cache), instead of in a
-/// pass of their own; the bits are the same. Off by default (no piece is this large). On the
-/// machine it was made for (2 MiB L2 a core, sixth session) it gained 1.09-1.11x at 32000
-/// particles and 1.18-1.23x at 512000 on one thread; on the Zen 3 machine of the twenty-ninth
-/// session (512 KiB L2), once the pass's stack frames were aligned (`forces::align_frame!`), it
-/// was slower at every size, one thread and two, in turns in one process: 0.96-0.98 at 8000,
-/// 0.93-0.95 at 32000, 0.93 at 512000 on one thread (docs/speed-log.md). Set
-/// [`crate::simulation::Simulation::close_in_sweep_from`] to use it.
-pub const CLOSE_IN_SWEEP_FROM: usize = usize::MAX;
-
 /// The heap bytes a particle of the race's scene takes (`fricjam bench --scaling --json`,
 /// `bytes_per_particle`: 573 on one thread, thirty-second session), rounded up.
 const STATE_BYTES_PER_PARTICLE: usize = 576;
@@ -967,19 +961,27 @@ const STATE_BYTES_PER_PARTICLE: usize = 576;
 /// that these figures come from.
 const ASSUMED_LAST_LEVEL_CACHE: usize = 32 << 20;
 
-/// Systems of at least this many particles prefetch in their pair pass
-/// ([`PairContext::prefetch`]): those whose state outgrows the last-level cache (CPU 0's, from
-/// sysfs; [`ASSUMED_LAST_LEVEL_CACHE`] where there is none), 58254 particles with a 32 MiB L3.
-/// The bits are the same either way. In turns in one process on the Zen 5 machine of the
-/// thirty-third session (32 MiB L3, one thread; medians of 10-12 rounds), prefetching ran
-/// 1.09-1.14x as fast at 512000 disks and 1.22-1.24x at 72000 and 128000, but 0.96x at 32000 and
-/// at 8000, whose state the cache holds (docs/speed-log.md).
-pub fn prefetch_from() -> usize {
+/// The systems whose state outgrows the last-level cache (CPU 0's, from sysfs;
+/// [`ASSUMED_LAST_LEVEL_CACHE`] where there is none): 58254 particles and more with a 32 MiB
+/// L3. From there on, by default, the pair pass prefetches ([`PairContext::prefetch`]) and
+/// closes each particle as soon as its pairs are done, while its record and forces are in
+/// cache, instead of in a pass of its own (the sweep). The bits are the same either way. In
+/// turns in one process on the Zen 5 machine of the thirty-third and thirty-fourth sessions
+/// (32 MiB L3; medians of 8-12 rounds, docs/speed-log.md):
+/// - prefetching over not, one thread: 1.09-1.14x at 512000 disks, 1.22-1.24x at 72000 and
+///   128000, but 0.96x at 32000 and at 8000, whose state the cache holds;
+/// - the sweep over the plain close, both prefetching: one thread 1.12-1.18x at 512000, 1.08x at
+///   128000, 1.07x at 72000 (1.03x at 32000 and 8000); two threads 1.15x at 512000, 1.05x at
+///   128000, 1.03x at 72000, but 0.95x at 32000 and 0.89x at 8000.
+pub fn beyond_cache_from() -> usize {
     crate::io::Machine::this().last_level_cache_bytes().unwrap_or(ASSUMED_LAST_LEVEL_CACHE) / STATE_BYTES_PER_PARTICLE
 }
 
-/// Pairs of a pair pass between two looks at which particles it has completed.
-const SWEEP_PAIRS: usize = 4 * forces::BLOCK;
+/// Pairs of a sweep's pair pass between two looks at which particles it has completed (about
+/// 800 disks: their records, forces and candidates fit the L2). Against 256 pairs, in turns in
+/// one process at 512000 disks on one thread: 1.02-1.19x with 1024 and 0.97-1.03x between 1024,
+/// 2048 and 4096 (docs/speed-log.md).
+pub const SWEEP_PAIRS: usize = 32 * forces::BLOCK;
 
 /// A piece's particles (local indices) in runs: the interior ones, whose forces the piece's own
 /// pair pass completes in order, and the halo ones, whose forces are the slot sums gathered

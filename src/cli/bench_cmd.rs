@@ -178,15 +178,15 @@ fn scaling(req: &BenchRequest, threads: usize, json: bool) -> crate::Result<()> 
         "threads {threads}; phi {}, rate {}, dt {}, mu {}; every size sheared {} steps untimed, then timed over the next {} steps (from a copy of that state, repeated to about {:.0e} atom-steps) in {} rounds over all sizes (ascending, then descending, in turns); the best round's throughput",
         req.phi, req.rate, req.dt, req.mu, plan.warmup_steps, plan.window_steps, plan.atom_steps_per_round, plan.rounds
     );
-    println!("{:>8} {:>7} {:>7} {:>14} {:>10} {:>9} {:>7} {:>9} {:>8}  rounds (M atom-steps/s)", "N", "repeats", "steps", "atom-steps/s", "B/particle", "pairs/N", "builds", "prep s", "prefetch");
+    println!("{:>8} {:>7} {:>7} {:>14} {:>10} {:>9} {:>7} {:>9} {:>8} {:>5}  rounds (M atom-steps/s)", "N", "repeats", "steps", "atom-steps/s", "B/particle", "pairs/N", "builds", "prep s", "prefetch", "sweep");
     for r in &rows {
         let rounds: Vec<String> = r.rounds_atom_steps_per_s.iter().map(|x| format!("{:.1}", x / 1e6)).collect();
         println!(
-            "{:>8} {:>7} {:>7} {:>14.4e} {:>10.0} {:>9.3} {:>7} {:>9.1} {:>8}  {}",
-            r.n, r.window_repeats, r.steps, r.atom_steps_per_s, r.bytes_per_particle, r.pairs_per_particle, r.list_builds, r.prepare_s, if r.prefetch { "yes" } else { "no" }, rounds.join(" ")
+            "{:>8} {:>7} {:>7} {:>14.4e} {:>10.0} {:>9.3} {:>7} {:>9.1} {:>8} {:>5}  {}",
+            r.n, r.window_repeats, r.steps, r.atom_steps_per_s, r.bytes_per_particle, r.pairs_per_particle, r.list_builds, r.prepare_s, yes_no(r.prefetch), yes_no(r.sweep), rounds.join(" ")
         );
     }
-    println!("(builds: list builds in one run of the window; prep s: preparation and warm-up; prefetch: the pair pass asks for its pairs' lines ahead, from {} particles on this machine)", crate::team::prefetch_from());
+    println!("(builds: list builds in one run of the window; prep s: preparation and warm-up; prefetch: the pair pass asks for its pairs' lines ahead; sweep: it closes each particle once its pairs are done; both from {} particles on this machine)", crate::team::beyond_cache_from());
     if let Some(r) = ratio {
         let each: Vec<String> = r.by_round.iter().map(|x| format!("{x:.2}")).collect();
         println!("N = 8000 over N = 512000, round by round (the two seconds apart): {}; median {:.2} (the goal: at most 1.5)", each.join(" "), r.median_of_rounds);
@@ -243,4 +243,8 @@ fn print_json_with_provenance<T: serde::Serialize>(v: &T, req: &BenchRequest) ->
         map.insert("machine".into(), serde_json::to_value(crate::io::Machine::this()).map_err(|e| Error::Other(e.to_string()))?);
     }
     super::print_json(&out)
+}
+
+fn yes_no(b: bool) -> &'static str {
+    if b { "yes" } else { "no" }
 }
