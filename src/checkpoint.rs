@@ -176,9 +176,7 @@ pub fn read_simulation(g: &hdf5::Group, file: &Path) -> Result<Simulation> {
         // validation-only timing (fricjam validate), never part of a production run
         lammps_tilt_lag: attr_u64(g, "lammps_tilt_lag", file)? != 0,
         execution: crate::forces::Execution::Parallel,
-        close_in_sweep_from: crate::team::beyond_cache_from(),
-        sweep_pairs: crate::team::SWEEP_PAIRS,
-        prefetch_from: crate::team::beyond_cache_from(),
+        tuning: crate::simulation::Tuning::default(),
     })
 }
 

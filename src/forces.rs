@@ -309,7 +309,7 @@ pub struct PairContext<'a> {
     pub dt: f64,
     pub advance_history: bool,
     /// Ask for the lines of the j particles [`PREFETCH_PAIRS`] pairs ahead ([`prefetch_targets`]):
-    /// set for systems beyond the last-level cache ([`crate::simulation::Simulation::prefetch_from`]).
+    /// set for systems beyond the last-level cache ([`crate::simulation::Tuning::prefetch_from`]).
     pub prefetch: bool,
 }
 

@@ -34,18 +34,30 @@ pub struct Simulation {
     /// Only for exact trajectory cross-checks against LAMMPS (`fricjam validate`); the default
     /// uses the offset of the current positions.
     pub lammps_tilt_lag: bool,
+    /// How the step runs where that changes no bit: the sweep and the prefetch.
+    pub tuning: Tuning,
+}
+
+/// Settings of the step that change its speed and none of its bits (tests lower them to run
+/// those paths on small systems).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Tuning {
     /// Systems of at least this many particles close their particles inside the pair pass
-    /// ([`crate::team::beyond_cache_from`], the default, from the last-level cache); the bits
-    /// are the same either way, so this is only a speed setting (tests lower it to run that
-    /// path on small systems).
+    /// ([`crate::team::beyond_cache_from`] by default, from the last-level cache).
     pub close_in_sweep_from: usize,
     /// Pairs of such a pair pass between two looks at which particles it has completed
-    /// ([`crate::team::SWEEP_PAIRS`], the default); a speed setting (tests lower it so that a
-    /// small system's pass has many).
+    /// ([`crate::team::SWEEP_PAIRS`] by default).
     pub sweep_pairs: usize,
     /// Systems of at least this many particles prefetch their pairs' lines in the pair pass
-    /// ([`crate::team::beyond_cache_from`], the default); a speed setting like the ones above.
+    /// ([`crate::team::beyond_cache_from`] by default).
     pub prefetch_from: usize,
+}
+
+impl Default for Tuning {
+    fn default() -> Self {
+        let beyond_cache = crate::team::beyond_cache_from();
+        Tuning { close_in_sweep_from: beyond_cache, sweep_pairs: crate::team::SWEEP_PAIRS, prefetch_from: beyond_cache }
+    }
 }
 
 impl Simulation {
@@ -94,25 +106,23 @@ impl Simulation {
             pair_forces: Vec::new(),
             execution: Execution::Parallel,
             lammps_tilt_lag: false,
-            close_in_sweep_from: crate::team::beyond_cache_from(),
-            sweep_pairs: crate::team::SWEEP_PAIRS,
-            prefetch_from: crate::team::beyond_cache_from(),
+            tuning: Tuning::default(),
         };
         sim.list.rebuild(&mut sim.particles, &mut sim.boundary);
         sim.compute_forces(false);
         Ok(sim)
     }
 
-    /// Whether this system's pair pass prefetches (at least [`Simulation::prefetch_from`]
+    /// Whether this system's pair pass prefetches (at least [`Tuning::prefetch_from`]
     /// particles): the one rule the step and `fricjam bench` both read.
     pub fn prefetches(&self) -> bool {
-        self.particles.len() >= self.prefetch_from
+        self.particles.len() >= self.tuning.prefetch_from
     }
 
     /// Whether this system closes its particles inside the pair pass (at least
-    /// [`Simulation::close_in_sweep_from`] particles), read as [`Simulation::prefetches`].
+    /// [`Tuning::close_in_sweep_from`] particles), read as [`Simulation::prefetches`].
     pub fn closes_in_sweep(&self) -> bool {
-        self.particles.len() >= self.close_in_sweep_from
+        self.particles.len() >= self.tuning.close_in_sweep_from
     }
 
     pub fn with_execution(mut self, exec: Execution) -> Self {

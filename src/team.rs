@@ -32,7 +32,7 @@
 //! thread that runs ahead into its close does not overwrite what a slower one is still reading. With a top wall, whose force sums every thread's cross pairs, a full
 //! barrier follows the pair pass.
 //!
-//! In a system of at least `Simulation::close_in_sweep_from` particles (by default those beyond
+//! In a system of at least `Tuning::close_in_sweep_from` particles (by default those beyond
 //! the last-level cache, [`beyond_cache_from`]), each piece does pass 2 for its interior
 //! particles inside pass 1, every [`SWEEP_PAIRS`] pairs (the sweep): the pairs run
 //! in order of i and always have j > i, so a particle before the next pair's i has all its
@@ -533,7 +533,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let start_box = sim.boundary.clone();
     let reference_xy = (list.x0.len() == n).then_some((&list.x0[..], &list.y0[..], list.offset0));
     let (r_list, skin) = (list.r_list, list.skin);
-    let (sweep_close, sweep_pairs) = (sim.closes_in_sweep(), sim.sweep_pairs.max(1));
+    let (sweep_close, sweep_pairs) = (sim.closes_in_sweep(), sim.tuning.sweep_pairs.max(1));
     let prefetch = sim.prefetches();
 
     // the pairs that join the top wall to the rest, whose forces move it

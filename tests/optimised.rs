@@ -41,17 +41,17 @@ fn optimised_step_equals_reference_step_bit_for_bit() {
         let mut parallel = base.clone().with_execution(Execution::AllThreads);
         // the pair pass's prefetch (team::beyond_cache_from, off below the last-level cache's
         // size), on 3 threads and on 1: a hint, so only the path's own slips could show
-        parallel.prefetch_from = 0;
+        parallel.tuning.prefetch_from = 0;
         // the close inside the pair pass (the sweep, from the same size), on 3 threads and on
         // 1, with and without the prefetch; its looks every 64 pairs instead of
         // team::SWEEP_PAIRS, so that each piece's pass has many (about 430 and 1300 pairs)
         let mut swept = base.clone().with_execution(Execution::AllThreads);
-        swept.close_in_sweep_from = 0;
-        swept.sweep_pairs = 64;
+        swept.tuning.close_in_sweep_from = 0;
+        swept.tuning.sweep_pairs = 64;
         let mut swept_serial = base.clone().with_execution(Execution::Serial);
-        swept_serial.close_in_sweep_from = 0;
-        swept_serial.sweep_pairs = 64;
-        swept_serial.prefetch_from = 0;
+        swept_serial.tuning.close_in_sweep_from = 0;
+        swept_serial.tuning.sweep_pairs = 64;
+        swept_serial.tuning.prefetch_from = 0;
         // a lopsided cut among the threads (the default one follows their measured speeds)
         let mut lopsided = base.clone().with_execution(Execution::AllThreads);
         lopsided.list.work.cut.mode = CutMode::Shares(vec![0.15, 0.6, 0.25]);
