@@ -627,7 +627,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             (forces_box, next)
         };
         let pieces = piece.base..piece.base + piece.len();
-        let (interior, halo) = if sweep_close { piece_runs(halo_start, piece.base, piece.len()) } else { Default::default() };
+        let (early, late) = if sweep_close { piece_runs(halo_start, piece.base, piece.len()) } else { Default::default() };
         let mut scratch = forces::Block::new();
         // this thread's contact candidates, with the positions and offset they were chosen at
         let mut offset_s = contact_offset;
@@ -729,7 +729,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 let mut closed = (true, Displacements { list: 0.0, candidates: 0.0 });
                 forces::pair_piece_in(&ctx, kin, &crossing_first, &mut candidate_springs[crossing..], &mut piece.accumulator(slots), &mut [], &mut scratch);
                 signals.crossing_done(k, passes + 1);
-                let mut sweep = Sweep::new(&interior);
+                let mut sweep = Sweep::new(&early);
                 let count = crossing;
                 let mut start = 0;
                 loop {
@@ -750,7 +750,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
                 passes += 1;
                 waits.timed(|| signals.wait_below(k, passes, &barrier));
                 piece.gather_halo(halo_start, halo_particles, slots);
-                for run in &halo {
+                for run in &late {
                     closed = close(&mut piece, run.clone(), closed);
                 }
                 done += 1;
@@ -971,8 +971,10 @@ const ASSUMED_LAST_LEVEL_CACHE: usize = 32 << 20;
 /// - prefetching over not, one thread: 1.09-1.14x at 512000 disks, 1.22-1.24x at 72000 and
 ///   128000, but 0.96x at 32000 and at 8000, whose state the cache holds;
 /// - the sweep over the plain close, both prefetching: one thread 1.12-1.18x at 512000, 1.08x at
-///   128000, 1.07x at 72000 (1.03x at 32000 and 8000); two threads 1.15x at 512000, 1.05x at
-///   128000, 1.03x at 72000, but 0.95x at 32000 and 0.89x at 8000.
+///   128000, 1.07x at 72000, 1.01-1.03x at 32000 and 8000; two threads 1.13x at 512000, 1.09x at
+///   128000, 0.99x at 72000, 1.01x at 32000 and 1.00x at 8000 (0.95x and 0.89x before the short
+///   interior runs among the halo closed late, [`piece_runs`]). Within the cache it gains
+///   nothing, so it stays off there.
 pub fn beyond_cache_from() -> usize {
     crate::io::Machine::this().last_level_cache_bytes().unwrap_or(ASSUMED_LAST_LEVEL_CACHE) / STATE_BYTES_PER_PARTICLE
 }
@@ -983,23 +985,42 @@ pub fn beyond_cache_from() -> usize {
 /// 2048 and 4096 (docs/speed-log.md).
 pub const SWEEP_PAIRS: usize = 32 * forces::BLOCK;
 
-/// A piece's particles (local indices) in runs: the interior ones, whose forces the piece's own
-/// pair pass completes in order, and the halo ones, whose forces are the slot sums gathered
-/// after the pass's barrier. Other threads read the records of halo particles only, so the
-/// owner may move an interior particle as soon as its pairs are done.
+/// A piece's particles (local indices) in runs: the early ones, interior particles whose forces
+/// the piece's own pair pass completes in order, and the late ones, closed after the pass's
+/// barrier, which hold every halo particle (its forces are the slot sums gathered there).
+/// Other threads read the records of halo particles only, so the owner may move an interior
+/// particle as soon as its pairs are done; the closes' flags and maxima combine alike in any
+/// order, so where a particle goes changes no bit. The halo particles lie scattered over the
+/// rows of cells next to the cut (about every other disk there at 8000 disks), so an interior
+/// run shorter than [`EARLY_RUN_MIN`] goes with its halo neighbours into one late run.
 fn piece_runs(halo_start: &[u32], base: usize, len: usize) -> (Vec<std::ops::Range<usize>>, Vec<std::ops::Range<usize>>) {
     let is_halo = |q: usize| !halo_start.is_empty() && halo_start[base + q] < halo_start[base + q + 1];
-    let (mut interior, mut halo) = (Vec::new(), Vec::new());
-    let mut q = 0;
-    while q < len {
-        let (start, kind) = (q, is_halo(q));
-        while q < len && is_halo(q) == kind {
-            q += 1;
+    let mut late: Vec<std::ops::Range<usize>> = Vec::new();
+    for q in (0..len).filter(|&q| is_halo(q)) {
+        match late.last_mut() {
+            Some(run) if q - run.end < EARLY_RUN_MIN => run.end = q + 1,
+            _ => late.push(q..q + 1),
         }
-        if kind { &mut halo } else { &mut interior }.push(start..q);
     }
-    (interior, halo)
+    let mut early = Vec::with_capacity(late.len() + 1);
+    let mut from = 0;
+    for run in &late {
+        if from < run.start {
+            early.push(from..run.start);
+        }
+        from = run.end;
+    }
+    if from < len {
+        early.push(from..len);
+    }
+    (early, late)
 }
+
+/// Interior particles between two halo particles of a piece closer than this close after the
+/// pass with them, not in the sweep: each close call costs about as much as a few dozen disks'
+/// close (at 8000 disks on two threads the scattered halo cut the sweep's closes into about 200
+/// calls a step of 2-40 disks).
+const EARLY_RUN_MIN: usize = 64;
 
 /// The interior runs of a piece, handed out in order up to a growing bound.
 struct Sweep<'a> {
@@ -1036,6 +1057,30 @@ impl<'a> Sweep<'a> {
 mod tests {
     use super::*;
     use std::sync::atomic::AtomicU64;
+
+    #[test]
+    fn piece_runs_put_every_halo_particle_late_and_short_gaps_with_them() {
+        // a piece of 400 from particle 100 on; halo (a slot or more) at these local indices
+        let halo = [0, 2, 5, 40, 200, 201, 399];
+        let (base, len) = (100, 400);
+        let mut halo_start = vec![0u32];
+        for q in 0..base + len {
+            let slots = u32::from(q >= base && halo.contains(&(q - base)));
+            halo_start.push(halo_start[q] + slots);
+        }
+        let (early, late) = piece_runs(&halo_start, base, len);
+        // gaps of 1, 2 and 34 interior disks join the first late run; 159 and 197 do not
+        assert_eq!(late, vec![0..41, 200..202, 399..400]);
+        assert_eq!(early, vec![41..200, 202..399]);
+        // together they cover the piece once, and no early particle is a halo one
+        let mut all: Vec<usize> = early.iter().chain(&late).flat_map(|r| r.clone()).collect();
+        all.sort_unstable();
+        assert_eq!(all, (0..len).collect::<Vec<_>>());
+        assert!(early.iter().flat_map(|r| r.clone()).all(|q| !halo.contains(&q)));
+        // one thread: no halo, one early run
+        let (early, late) = piece_runs(&[], 0, 10);
+        assert!(early.len() == 1 && early[0] == (0..10) && late.is_empty());
+    }
 
     #[test]
     fn barrier_orders_phases_across_threads() {
