@@ -36,9 +36,9 @@
 //! the last-level cache, [`beyond_cache_from`]), each piece does pass 2 for its interior
 //! particles inside pass 1, every [`SWEEP_PAIRS`] pairs (the sweep): the pairs run
 //! in order of i and always have j > i, so a particle before the next pair's i has all its
-//! forces, and is closed and opened while its data is still in cache; its halo particles follow
-//! the pass signals. Other threads read only halo records, so moving an interior particle early
-//! is not visible to them.
+//! forces, and is closed and opened while its data is still in cache; its halo particles, with
+//! the short interior runs among them ([`piece_runs`]), follow the pass signals. Other threads
+//! read only halo records, so moving an interior particle early is not visible to them.
 //!
 //! Every pair and particle is computed by the same arithmetic whoever owns it, so the result
 //! is bit-identical for any thread count. A region ends when its steps are done, when the
@@ -1022,10 +1022,10 @@ fn piece_runs(halo_start: &[u32], base: usize, len: usize) -> (Vec<std::ops::Ran
 /// calls a step of 2-40 disks).
 const EARLY_RUN_MIN: usize = 64;
 
-/// The interior runs of a piece, handed out in order up to a growing bound.
+/// The early runs of a piece ([`piece_runs`]), handed out in order up to a growing bound.
 struct Sweep<'a> {
     runs: &'a [std::ops::Range<usize>],
-    /// Interior particles before this are handed out.
+    /// Early particles before this are handed out.
     done: usize,
 }
 
@@ -1034,7 +1034,7 @@ impl<'a> Sweep<'a> {
         Sweep { runs, done: 0 }
     }
 
-    /// The next range of interior particles before `bound` not yet handed out, if any.
+    /// The next range of early particles before `bound` not yet handed out, if any.
     fn next_upto(&mut self, bound: usize) -> Option<std::ops::Range<usize>> {
         while let Some(run) = self.runs.first() {
             let (from, to) = (run.start.max(self.done), run.end.min(bound));
