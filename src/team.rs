@@ -37,7 +37,7 @@
 //! particles inside pass 1, every [`SWEEP_PAIRS`] pairs (the sweep): the pairs run
 //! in order of i and always have j > i, so a particle before the next pair's i has all its
 //! forces, and is closed and opened while its data is still in cache; its halo particles, with
-//! the short interior runs among them ([`piece_runs`]), follow the pass signals. Other threads
+//! the short interior runs among them (`piece_runs`), follow the pass signals. Other threads
 //! read only halo records, so moving an interior particle early is not visible to them.
 //!
 //! Every pair and particle is computed by the same arithmetic whoever owns it, so the result
@@ -973,7 +973,7 @@ const ASSUMED_LAST_LEVEL_CACHE: usize = 32 << 20;
 /// - the sweep over the plain close, both prefetching: one thread 1.12-1.18x at 512000, 1.08x at
 ///   128000, 1.07x at 72000, 1.01-1.03x at 32000 and 8000; two threads 1.13x at 512000, 1.09x at
 ///   128000, 0.99x at 72000, 1.01x at 32000 and 1.00x at 8000 (0.95x and 0.89x before the short
-///   interior runs among the halo closed late, [`piece_runs`]). Within the cache it gains
+///   interior runs among the halo closed late, `piece_runs`). Within the cache it gains
 ///   nothing, so it stays off there.
 pub fn beyond_cache_from() -> usize {
     crate::io::Machine::this().last_level_cache_bytes().unwrap_or(ASSUMED_LAST_LEVEL_CACHE) / STATE_BYTES_PER_PARTICLE
