@@ -20,14 +20,18 @@
 //! then a straight-line kernel over the block that vectorises, then the scatter), and leaves
 //! the rare Coulomb rescale (three divisions and a square root) to an exact pass over the few
 //! pairs that may slide. On AVX2 builds (`target-cpu=native` here) the `lanes` module does the
-//! geometry and the kernel four pairs at a time in 256-bit registers, reading the records
-//! directly (a 4 x 4 transpose instead of the block's input arrays), and the exact pass four
-//! flagged pairs at a time; it performs the same IEEE operations in the same order, so its bits
-//! are those of the generic kernels. (An AVX-512 form of the kernel, eight pairs a register,
-//! gave the same bits but a 9 % slower pass on the development machine. The divider is not
+//! geometry and the kernel a register of pairs at a time, reading the records directly (4 x 4
+//! transposes instead of the block's input arrays): eight pairs in 512-bit registers where the
+//! build has AVX-512 (F and DQ), then four in 256-bit ones, one kernel written once for both
+//! widths ([`lanes::Lanes`]); the exact pass takes four flagged pairs at a time. Each performs
+//! the same IEEE operations in the same order, so its bits are those of the generic kernels.
+//! (On the Zen 5 machine of the thirty-first to thirty-fifth sessions the eight-pair kernel
+//! made one-thread steps of 8000 disks 1.23-1.28x faster than four pairs; an AVX-512 kernel of
+//! the eleventh session had been 9 % slower on that session's machine. The divider is not
 //! what bounds the pass: a 1/r from a single-precision seed and two Newton steps in place of
-//! the square root and the two divisions made it about 12 % slower too (docs/speed-log.md,
-//! eighteenth session); the chain of dependent operations per pair counts more.)
+//! the square root and the two divisions made it about 12 % slower (docs/speed-log.md,
+//! eighteenth session); the chain of dependent operations per pair counts more, and a wider
+//! register carries more pairs down one chain.)
 //! Per-pair results ([`PairOutput`]) are recorded only when asked (the last step of a run,
 //! before measurements).
 
@@ -804,11 +808,13 @@ impl Source<'_> {
     }
 }
 
-/// On AVX2 builds, `$group` for u = 0, 4, 8, ... over the whole groups of four among the first
-/// `$k` pairs; the number of pairs done, the rest being for the generic code (0, and `$group`
-/// not compiled, on other builds).
+/// On AVX2 builds, `$group` with `$v` a register type ([`lanes::Lanes`]) over the whole
+/// registers of pairs among the first `$k`: u = 0, 8, 16, ... with `$v` the eight-pair
+/// [`lanes::Octet`] on AVX-512 builds, then four at a time with [`lanes::Quad`]. The number of
+/// pairs done, the rest being for the generic code (0, and `$group` not compiled, on other
+/// builds).
 macro_rules! register_groups {
-    ($k:expr, |$u:ident| $group:expr) => {{
+    ($k:expr, |$u:ident, $v:ident| $group:expr) => {{
         #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
         let done = {
             let _ = $k;
@@ -816,8 +822,21 @@ macro_rules! register_groups {
         };
         #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
         let done = {
-            let grouped = $k / lanes::WIDTH * lanes::WIDTH;
-            for $u in (0..grouped).step_by(lanes::WIDTH) {
+            let k = $k;
+            #[cfg(target_feature = "avx512dq")]
+            let octets = {
+                type $v = lanes::Octet;
+                let grouped = k / 8 * 8;
+                for $u in (0..grouped).step_by(8) {
+                    $group;
+                }
+                grouped
+            };
+            #[cfg(not(target_feature = "avx512dq"))]
+            let octets = 0;
+            type $v = lanes::Quad;
+            let grouped = k / lanes::WIDTH * lanes::WIDTH;
+            for $u in (octets..grouped).step_by(lanes::WIDTH) {
                 $group;
             }
             grouped
@@ -845,7 +864,7 @@ fn near_bits(c: &PairContext, kin: &[Kinematics], i: &[u32], j: &[u32], imx: &[f
     assert_records(kin, i, j);
     let mut bits = 0;
     // SAFETY: AVX2 builds only; the group's slices are checked, its particles just above
-    let from = register_groups!(k, |u| bits |= (unsafe { lanes::near_group(c, kin, &i[u..], &j[u..], &imx[u..], &imy[u..], skin) } as u64) << u);
+    let from = register_groups!(k, |u, V| bits |= unsafe { lanes::near_group::<V>(c, kin, &i[u..], &j[u..], &imx[u..], &imy[u..], skin) } << u);
     for u in from..k {
         let p = pair_input(c, kin, i[u], j[u], imx[u], imy[u]);
         let cut = p.radius_i + p.radius_j + skin;
@@ -1030,11 +1049,11 @@ fn frictional_block<T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut B
     // groups of four pairs in 256-bit registers, the rest below
     // SAFETY: AVX2 builds only; u + 4 <= k, within the set and the springs; the caller
     // checked the block's particles (assert_records)
-    let from = register_groups!(k, |u| unsafe {
+    let from = register_groups!(k, |u, V| unsafe {
         if c.advance_history {
-            lanes::sticking_group::<true, T>(c, kin, b, u, pairs, springs)
+            lanes::sticking_group::<V, true, T>(c, kin, b, u, pairs, springs)
         } else {
-            lanes::sticking_group::<false, T>(c, kin, b, u, pairs, springs)
+            lanes::sticking_group::<V, false, T>(c, kin, b, u, pairs, springs)
         }
     });
     // 1: geometry of every pair into the block; no store address depends on a loaded value, so
@@ -1209,83 +1228,339 @@ mod lanes {
         grouped
     }
 
-    /// Four pairs' geometry, lane by lane the operations of [`super::pair_input`].
-    #[derive(Clone, Copy)]
-    struct Geometry {
-        dx: __m256d,
-        dy: __m256d,
-        dvx: __m256d,
-        dvy: __m256d,
-        wi: __m256d,
-        wj: __m256d,
-        rad_i: __m256d,
-        rad_j: __m256d,
+    /// The arithmetic of the register kernels at one width, lane by lane the IEEE operations of
+    /// the generic kernels (no fused multiply-add): [`Quad`], four pairs in 256-bit registers
+    /// (AVX2), and [`Octet`], eight in 512-bit ones (AVX-512). Each impl exists only where the
+    /// build enables its instructions for the whole program, which makes its intrinsics sound.
+    pub trait Lanes: Copy {
+        /// Pairs a register holds.
+        const WIDTH: usize;
+        /// One flag a lane: a vector of all-ones or all-zeros lanes, or a mask register.
+        type Mask: Copy;
+        fn splat(v: f64) -> Self;
+        fn add(self, b: Self) -> Self;
+        fn sub(self, b: Self) -> Self;
+        fn mul(self, b: Self) -> Self;
+        fn div(self, b: Self) -> Self;
+        fn sqrt(self) -> Self;
+        /// The sign bit flipped (-a).
+        fn neg(self) -> Self;
+        /// The sign bit cleared (|a|).
+        fn abs(self) -> Self;
+        /// Lanes where !(a >= b), NaN included (the generic kernel's `touching`).
+        fn not_ge(self, b: Self) -> Self::Mask;
+        /// Lanes where a < b, and where a >= b; neither for NaN.
+        fn lt(self, b: Self) -> Self::Mask;
+        fn ge(self, b: Self) -> Self::Mask;
+        fn both(m: Self::Mask, n: Self::Mask) -> Self::Mask;
+        /// m and not n.
+        fn but_not(m: Self::Mask, n: Self::Mask) -> Self::Mask;
+        /// Lane l's flag at bit l.
+        fn bits(m: Self::Mask) -> u64;
+        /// The lanes of `self` where `m`, +0 in the others.
+        fn keep(self, m: Self::Mask) -> Self;
+        /// The lanes of `other` where `m`, of `self` in the others.
+        fn replaced(self, m: Self::Mask, other: Self) -> Self;
+        /// Into to[..WIDTH].
+        fn store(self, to: &mut [f64]);
+        /// The geometry of the pairs (i[l], j[l]) with image numbers (imx[l], imy[l]), l < WIDTH:
+        /// (record_i - record_j) - shift, and the two spins and radii.
+        ///
+        /// # Safety
+        /// Every i[l] and j[l] has a record in `kin` ([`super::assert_records`]); no thread writes
+        /// a record during a pair pass.
+        unsafe fn geometry<T: ImageCode>(c: &PairContext, kin: &[Kinematics], i: &[u32], j: &[u32], imx: &[T], imy: &[T]) -> Geometry<Self>;
+        /// The springs of WIDTH pairs as the vector of their s0 and that of their s1.
+        fn load_springs(springs: &[[f64; 2]]) -> (Self, Self);
+        /// The inverse of `load_springs`.
+        fn store_springs(springs: &mut [[f64; 2]], s0: Self, s1: Self);
     }
 
-    /// The geometry of the four pairs (i[l], j[l]) with image numbers (imx[l], imy[l]):
-    /// (record_i - record_j) - shift, and the two spins and radii.
-    #[inline(always)]
-    unsafe fn geometry<T: ImageCode>(c: &PairContext, kin: &[Kinematics], i: &[u32], j: &[u32], imx: &[T], imy: &[T]) -> Geometry {
-        let (add, sub, mul) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b));
-        let splat = |v: f64| _mm256_set1_pd(v);
-        let ri_rec = [record(kin, i[0]), record(kin, i[1]), record(kin, i[2]), record(kin, i[3])];
-        let rj_rec = [record(kin, j[0]), record(kin, j[1]), record(kin, j[2]), record(kin, j[3])];
-        let [ddx, ddy, ddvx, ddvy] = transpose(std::array::from_fn(|l| sub(ri_rec[l].0, rj_rec[l].0)));
-        let (nx, ny) = (T::load4(imx), T::load4(imy));
-        let (wi, rad_i) = omega_radius(std::array::from_fn(|l| ri_rec[l].1));
-        let (wj, rad_j) = omega_radius(std::array::from_fn(|l| rj_rec[l].1));
-        Geometry {
-            dx: sub(ddx, add(mul(nx, splat(c.lx)), mul(ny, splat(c.offset)))),
-            dy: sub(ddy, mul(ny, splat(c.ly))),
-            dvx: sub(ddvx, mul(ny, splat(c.vjump))),
-            dvy: sub(ddvy, splat(0.0)),
-            wi,
-            wj,
-            rad_i,
-            rad_j,
+    /// Four pairs in 256-bit registers.
+    pub type Quad = __m256d;
+
+    // SAFETY (every unsafe block of the impl): AVX2 is enabled for the whole build (cfg of the
+    // module), and each load or store is of a slice checked to hold WIDTH values
+    impl Lanes for Quad {
+        const WIDTH: usize = WIDTH;
+        type Mask = __m256d;
+        #[inline(always)]
+        fn splat(v: f64) -> Self {
+            unsafe { _mm256_set1_pd(v) }
+        }
+        #[inline(always)]
+        fn add(self, b: Self) -> Self {
+            unsafe { _mm256_add_pd(self, b) }
+        }
+        #[inline(always)]
+        fn sub(self, b: Self) -> Self {
+            unsafe { _mm256_sub_pd(self, b) }
+        }
+        #[inline(always)]
+        fn mul(self, b: Self) -> Self {
+            unsafe { _mm256_mul_pd(self, b) }
+        }
+        #[inline(always)]
+        fn div(self, b: Self) -> Self {
+            unsafe { _mm256_div_pd(self, b) }
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            unsafe { _mm256_sqrt_pd(self) }
+        }
+        #[inline(always)]
+        fn neg(self) -> Self {
+            unsafe { _mm256_xor_pd(self, _mm256_set1_pd(-0.0)) }
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self) }
+        }
+        #[inline(always)]
+        fn not_ge(self, b: Self) -> Self::Mask {
+            unsafe { _mm256_cmp_pd(self, b, _CMP_NGE_UQ) }
+        }
+        #[inline(always)]
+        fn lt(self, b: Self) -> Self::Mask {
+            unsafe { _mm256_cmp_pd(self, b, _CMP_LT_OQ) }
+        }
+        #[inline(always)]
+        fn ge(self, b: Self) -> Self::Mask {
+            unsafe { _mm256_cmp_pd(self, b, _CMP_GE_OQ) }
+        }
+        #[inline(always)]
+        fn both(m: Self::Mask, n: Self::Mask) -> Self::Mask {
+            unsafe { _mm256_and_pd(m, n) }
+        }
+        #[inline(always)]
+        fn but_not(m: Self::Mask, n: Self::Mask) -> Self::Mask {
+            unsafe { _mm256_andnot_pd(n, m) }
+        }
+        #[inline(always)]
+        fn bits(m: Self::Mask) -> u64 {
+            unsafe { _mm256_movemask_pd(m) as u64 }
+        }
+        #[inline(always)]
+        fn keep(self, m: Self::Mask) -> Self {
+            unsafe { _mm256_and_pd(m, self) }
+        }
+        #[inline(always)]
+        fn replaced(self, m: Self::Mask, other: Self) -> Self {
+            unsafe { _mm256_blendv_pd(self, other, m) }
+        }
+        #[inline(always)]
+        fn store(self, to: &mut [f64]) {
+            unsafe { _mm256_storeu_pd(to[..WIDTH].as_mut_ptr(), self) }
+        }
+        #[inline(always)]
+        unsafe fn geometry<T: ImageCode>(c: &PairContext, kin: &[Kinematics], i: &[u32], j: &[u32], imx: &[T], imy: &[T]) -> Geometry<Self> {
+            let (add, sub, mul) = (Quad::add, Quad::sub, Quad::mul);
+            let splat = Quad::splat;
+            let ri_rec = [record(kin, i[0]), record(kin, i[1]), record(kin, i[2]), record(kin, i[3])];
+            let rj_rec = [record(kin, j[0]), record(kin, j[1]), record(kin, j[2]), record(kin, j[3])];
+            let [ddx, ddy, ddvx, ddvy] = transpose(std::array::from_fn(|l| sub(ri_rec[l].0, rj_rec[l].0)));
+            let (nx, ny) = (T::load4(imx), T::load4(imy));
+            let (wi, rad_i) = omega_radius(std::array::from_fn(|l| ri_rec[l].1));
+            let (wj, rad_j) = omega_radius(std::array::from_fn(|l| rj_rec[l].1));
+            Geometry {
+                dx: sub(ddx, add(mul(nx, splat(c.lx)), mul(ny, splat(c.offset)))),
+                dy: sub(ddy, mul(ny, splat(c.ly))),
+                dvx: sub(ddvx, mul(ny, splat(c.vjump))),
+                dvy: sub(ddvy, splat(0.0)),
+                wi,
+                wj,
+                rad_i,
+                rad_j,
+            }
+        }
+        #[inline(always)]
+        fn load_springs(springs: &[[f64; 2]]) -> (Self, Self) {
+            let sp = springs[..WIDTH].as_ptr().cast::<f64>();
+            unsafe {
+                let (l0, l1) = (_mm256_loadu_pd(sp), _mm256_loadu_pd(sp.add(4)));
+                (_mm256_permute4x64_pd(_mm256_unpacklo_pd(l0, l1), SWAP_MIDDLE), _mm256_permute4x64_pd(_mm256_unpackhi_pd(l0, l1), SWAP_MIDDLE))
+            }
+        }
+        #[inline(always)]
+        fn store_springs(springs: &mut [[f64; 2]], s0: Self, s1: Self) {
+            let sp = springs[..WIDTH].as_mut_ptr().cast::<f64>();
+            unsafe {
+                let (n0, n1) = (_mm256_permute4x64_pd(s0, SWAP_MIDDLE), _mm256_permute4x64_pd(s1, SWAP_MIDDLE));
+                _mm256_storeu_pd(sp, _mm256_unpacklo_pd(n0, n1));
+                _mm256_storeu_pd(sp.add(4), _mm256_unpackhi_pd(n0, n1));
+            }
         }
     }
 
-    /// The bits of the four pairs (i[l], j[l]) closer than a_i + a_j + skin, as
+    /// Lanes 0 1 2 3 -> 0 2 1 3: with the unpacks, the interleaved springs [s0, s1] of four
+    /// pairs to and from the vectors of their s0 and s1.
+    const SWAP_MIDDLE: i32 = 0b11_01_10_00;
+
+    /// Eight pairs in 512-bit registers.
+    #[cfg(target_feature = "avx512dq")]
+    pub type Octet = __m512d;
+
+    // SAFETY (every unsafe block of the impl): AVX-512 F and DQ are enabled for the whole build
+    // (cfg), and each load or store is of a slice checked to hold 8 values
+    #[cfg(target_feature = "avx512dq")]
+    impl Lanes for Octet {
+        const WIDTH: usize = 8;
+        type Mask = __mmask8;
+        #[inline(always)]
+        fn splat(v: f64) -> Self {
+            unsafe { _mm512_set1_pd(v) }
+        }
+        #[inline(always)]
+        fn add(self, b: Self) -> Self {
+            unsafe { _mm512_add_pd(self, b) }
+        }
+        #[inline(always)]
+        fn sub(self, b: Self) -> Self {
+            unsafe { _mm512_sub_pd(self, b) }
+        }
+        #[inline(always)]
+        fn mul(self, b: Self) -> Self {
+            unsafe { _mm512_mul_pd(self, b) }
+        }
+        #[inline(always)]
+        fn div(self, b: Self) -> Self {
+            unsafe { _mm512_div_pd(self, b) }
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            unsafe { _mm512_sqrt_pd(self) }
+        }
+        #[inline(always)]
+        fn neg(self) -> Self {
+            unsafe { _mm512_xor_pd(self, _mm512_set1_pd(-0.0)) }
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            unsafe { _mm512_andnot_pd(_mm512_set1_pd(-0.0), self) }
+        }
+        #[inline(always)]
+        fn not_ge(self, b: Self) -> Self::Mask {
+            unsafe { _mm512_cmp_pd_mask(self, b, _CMP_NGE_UQ) }
+        }
+        #[inline(always)]
+        fn lt(self, b: Self) -> Self::Mask {
+            unsafe { _mm512_cmp_pd_mask(self, b, _CMP_LT_OQ) }
+        }
+        #[inline(always)]
+        fn ge(self, b: Self) -> Self::Mask {
+            unsafe { _mm512_cmp_pd_mask(self, b, _CMP_GE_OQ) }
+        }
+        #[inline(always)]
+        fn both(m: Self::Mask, n: Self::Mask) -> Self::Mask {
+            m & n
+        }
+        #[inline(always)]
+        fn but_not(m: Self::Mask, n: Self::Mask) -> Self::Mask {
+            m & !n
+        }
+        #[inline(always)]
+        fn bits(m: Self::Mask) -> u64 {
+            m as u64
+        }
+        #[inline(always)]
+        fn keep(self, m: Self::Mask) -> Self {
+            unsafe { _mm512_maskz_mov_pd(m, self) }
+        }
+        #[inline(always)]
+        fn replaced(self, m: Self::Mask, other: Self) -> Self {
+            unsafe { _mm512_mask_blend_pd(m, self, other) }
+        }
+        #[inline(always)]
+        fn store(self, to: &mut [f64]) {
+            unsafe { _mm512_storeu_pd(to[..8].as_mut_ptr(), self) }
+        }
+        /// Two quads' geometry side by side (the same operations lane by lane).
+        #[inline(always)]
+        unsafe fn geometry<T: ImageCode>(c: &PairContext, kin: &[Kinematics], i: &[u32], j: &[u32], imx: &[T], imy: &[T]) -> Geometry<Self> {
+            let lo = Quad::geometry(c, kin, &i[..4], &j[..4], &imx[..4], &imy[..4]);
+            let hi = Quad::geometry(c, kin, &i[4..8], &j[4..8], &imx[4..8], &imy[4..8]);
+            let wide = |lo: __m256d, hi: __m256d| _mm512_insertf64x4(_mm512_castpd256_pd512(lo), hi, 1);
+            Geometry {
+                dx: wide(lo.dx, hi.dx),
+                dy: wide(lo.dy, hi.dy),
+                dvx: wide(lo.dvx, hi.dvx),
+                dvy: wide(lo.dvy, hi.dvy),
+                wi: wide(lo.wi, hi.wi),
+                wj: wide(lo.wj, hi.wj),
+                rad_i: wide(lo.rad_i, hi.rad_i),
+                rad_j: wide(lo.rad_j, hi.rad_j),
+            }
+        }
+        #[inline(always)]
+        fn load_springs(springs: &[[f64; 2]]) -> (Self, Self) {
+            let sp = springs[..8].as_ptr().cast::<f64>();
+            unsafe {
+                let (l0, l1) = (_mm512_loadu_pd(sp), _mm512_loadu_pd(sp.add(8)));
+                (_mm512_permutex2var_pd(l0, _mm512_set_epi64(14, 12, 10, 8, 6, 4, 2, 0), l1), _mm512_permutex2var_pd(l0, _mm512_set_epi64(15, 13, 11, 9, 7, 5, 3, 1), l1))
+            }
+        }
+        #[inline(always)]
+        fn store_springs(springs: &mut [[f64; 2]], s0: Self, s1: Self) {
+            let sp = springs[..8].as_mut_ptr().cast::<f64>();
+            unsafe {
+                _mm512_storeu_pd(sp, _mm512_permutex2var_pd(s0, _mm512_set_epi64(11, 3, 10, 2, 9, 1, 8, 0), s1));
+                _mm512_storeu_pd(sp.add(8), _mm512_permutex2var_pd(s0, _mm512_set_epi64(15, 7, 14, 6, 13, 5, 12, 4), s1));
+            }
+        }
+    }
+
+    /// A register's pairs' geometry, lane by lane the operations of [`super::pair_input`].
+    #[derive(Clone, Copy)]
+    pub struct Geometry<V> {
+        dx: V,
+        dy: V,
+        dvx: V,
+        dvy: V,
+        wi: V,
+        wj: V,
+        rad_i: V,
+        rad_j: V,
+    }
+
+    /// The bits of the pairs (i[l], j[l]), l < V::WIDTH, closer than a_i + a_j + skin, as
     /// [`super::near_bits`] computes them.
     #[inline(always)]
-    pub unsafe fn near_group(c: &PairContext, kin: &[Kinematics], i: &[u32], j: &[u32], imx: &[f64], imy: &[f64], skin: f64) -> i32 {
-        let g = geometry(c, kin, &i[..WIDTH], &j[..WIDTH], &imx[..WIDTH], &imy[..WIDTH]);
-        let rsq = _mm256_add_pd(_mm256_mul_pd(g.dx, g.dx), _mm256_mul_pd(g.dy, g.dy));
-        let cut = _mm256_add_pd(_mm256_add_pd(g.rad_i, g.rad_j), _mm256_set1_pd(skin));
-        _mm256_movemask_pd(_mm256_cmp_pd(rsq, _mm256_mul_pd(cut, cut), _CMP_LT_OQ))
+    pub unsafe fn near_group<V: Lanes>(c: &PairContext, kin: &[Kinematics], i: &[u32], j: &[u32], imx: &[f64], imy: &[f64], skin: f64) -> u64 {
+        let w = V::WIDTH;
+        let g = V::geometry(c, kin, &i[..w], &j[..w], &imx[..w], &imy[..w]);
+        let rsq = g.dx.mul(g.dx).add(g.dy.mul(g.dy));
+        let cut = g.rad_i.add(g.rad_j).add(V::splat(skin));
+        V::bits(rsq.lt(cut.mul(cut)))
     }
 
-    /// The kernel of four pairs up to the Coulomb test, shared by [`sticking_group`] and
-    /// [`exact_group`]: the operations of [`contact::frictional`] in its order.
-    struct Stick {
-        rsq: __m256d,
-        radsum: __m256d,
-        rinv: __m256d,
-        ccel: __m256d,
-        vtr1: __m256d,
-        vtr2: __m256d,
+    /// The kernel of a register's pairs up to the Coulomb test, shared by [`sticking_group`]
+    /// and [`exact_group`]: the operations of [`contact::frictional`] in its order.
+    struct Stick<V> {
+        rsq: V,
+        radsum: V,
+        rinv: V,
+        ccel: V,
+        vtr1: V,
+        vtr2: V,
         /// The spring, advanced and projected.
-        a0: __m256d,
-        a1: __m256d,
+        a0: V,
+        a1: V,
         /// Its squared length after the advance, before the projection (LAMMPS's shrmag^2).
-        shr2: __m256d,
-        fs1: __m256d,
-        fs2: __m256d,
-        fnorm: __m256d,
+        shr2: V,
+        fs1: V,
+        fs2: V,
+        fnorm: V,
     }
 
     #[inline(always)]
-    unsafe fn stick<const ADVANCE: bool>(c: &PairContext, g: &Geometry, s0: __m256d, s1: __m256d) -> Stick {
-        let (add, sub, mul, div) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b), |a, b| _mm256_div_pd(a, b));
-        let splat = |v: f64| _mm256_set1_pd(v);
+    fn stick<V: Lanes, const ADVANCE: bool>(c: &PairContext, g: &Geometry<V>, s0: V, s1: V) -> Stick<V> {
+        let (add, sub, mul, div) = (V::add, V::sub, V::mul, V::div);
+        let splat = V::splat;
         let Geometry { dx, dy, dvx, dvy, wi, wj, rad_i, rad_j } = *g;
         let ContactLaw { kn, kt, gamma_n, gamma_t, mu } = c.law;
-        let sign = splat(-0.0);
-        let neg = |a| _mm256_xor_pd(a, sign);
         let rsq = add(mul(dx, dx), mul(dy, dy));
         let radsum = add(rad_i, rad_j);
-        let r = _mm256_sqrt_pd(rsq);
+        let r = rsq.sqrt();
         let rinv = div(splat(1.0), r);
         let rsqinv = div(splat(1.0), rsq);
         let vnnr = add(mul(dvx, dx), mul(dvy, dy));
@@ -1307,9 +1582,9 @@ mod lanes {
             a0 = sub(a0, mul(rsht, dx));
             a1 = sub(a1, mul(rsht, dy));
         }
-        let fs1 = neg(add(mul(splat(kt), a0), mul(splat(gamma_t), vtr1)));
-        let fs2 = neg(add(mul(splat(kt), a1), mul(splat(gamma_t), vtr2)));
-        let fnorm = mul(splat(mu), _mm256_andnot_pd(sign, mul(ccel, r)));
+        let fs1 = add(mul(splat(kt), a0), mul(splat(gamma_t), vtr1)).neg();
+        let fs2 = add(mul(splat(kt), a1), mul(splat(gamma_t), vtr2)).neg();
+        let fnorm = mul(splat(mu), mul(ccel, r).abs());
         Stick { rsq, radsum, rinv, ccel, vtr1, vtr2, a0, a1, shr2, fs1, fs2, fnorm }
     }
 
@@ -1322,10 +1597,10 @@ mod lanes {
         let splat = |v: f64| _mm256_set1_pd(v);
         let (i, j) = (us.map(|u| pairs.i[u]), us.map(|u| pairs.j[u]));
         let (imx, imy) = (us.map(|u| pairs.image_x[u]), us.map(|u| pairs.image_y[u]));
-        let g = geometry(c, kin, &i, &j, &imx, &imy);
+        let g = Quad::geometry(c, kin, &i, &j, &imx, &imy);
         let s0 = _mm256_set_pd(springs[us[3]][0], springs[us[2]][0], springs[us[1]][0], springs[us[0]][0]);
         let s1 = _mm256_set_pd(springs[us[3]][1], springs[us[2]][1], springs[us[1]][1], springs[us[0]][1]);
-        let Stick { rinv, ccel, vtr1, vtr2, a0, a1, shr2, fs1, fs2, fnorm, .. } = stick::<ADVANCE>(c, &g, s0, s1);
+        let Stick { rinv, ccel, vtr1, vtr2, a0, a1, shr2, fs1, fs2, fnorm, .. } = stick::<Quad, ADVANCE>(c, &g, s0, s1);
         let (Geometry { dx, dy, rad_i, rad_j, .. }, ContactLaw { kt, gamma_t, .. }) = (g, c.law);
         let neg = |a| _mm256_xor_pd(a, splat(-0.0));
         let fs = _mm256_sqrt_pd(add(mul(fs1, fs1), mul(fs2, fs2)));
@@ -1352,49 +1627,37 @@ mod lanes {
         _mm256_movemask_pd(sliding)
     }
 
-    /// Steps 1 and 2 of [`super::frictional_block`] for the pairs [u, u + 4) of the block.
-    /// The caller has checked that u + 4 is within `pairs` and `springs` and that every
-    /// particle of `pairs` has a record ([`super::assert_records`]).
+    /// Steps 1 and 2 of [`super::frictional_block`] for the pairs [u, u + V::WIDTH) of the
+    /// block. The caller has checked that u + V::WIDTH is within `pairs` and `springs` and that
+    /// every particle of `pairs` has a record ([`super::assert_records`]).
     #[inline(always)]
-    pub unsafe fn sticking_group<const ADVANCE: bool, T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut Block, u: usize, pairs: &PairSet<T>, springs: &mut [[f64; 2]]) {
-        debug_assert!(u + WIDTH <= pairs.len().min(springs.len()));
-        // SAFETY (caller): u + WIDTH is within every array of the set and within the springs
-        let (i, j) = (pairs.i.get_unchecked(u..u + WIDTH), pairs.j.get_unchecked(u..u + WIDTH));
-        let (imx, imy) = (pairs.image_x.get_unchecked(u..u + WIDTH), pairs.image_y.get_unchecked(u..u + WIDTH));
-        let springs = springs.get_unchecked_mut(u..u + WIDTH);
-        let (add, sub, mul) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b));
-        let splat = |v: f64| _mm256_set1_pd(v);
-        let g = geometry(c, kin, i, j, imx, imy);
-        // the springs (s0, s1) of the four pairs, de-interleaved
-        let sp = springs.as_mut_ptr().cast::<f64>();
-        let (l0, l1) = (_mm256_loadu_pd(sp), _mm256_loadu_pd(sp.add(4)));
-        const SWAP_MIDDLE: i32 = 0b11_01_10_00;
-        let s0 = _mm256_permute4x64_pd(_mm256_unpacklo_pd(l0, l1), SWAP_MIDDLE);
-        let s1 = _mm256_permute4x64_pd(_mm256_unpackhi_pd(l0, l1), SWAP_MIDDLE);
+    pub unsafe fn sticking_group<V: Lanes, const ADVANCE: bool, T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut Block, u: usize, pairs: &PairSet<T>, springs: &mut [[f64; 2]]) {
+        let w = V::WIDTH;
+        debug_assert!(u + w <= pairs.len().min(springs.len()));
+        // SAFETY (caller): u + w is within every array of the set and within the springs
+        let (i, j) = (pairs.i.get_unchecked(u..u + w), pairs.j.get_unchecked(u..u + w));
+        let (imx, imy) = (pairs.image_x.get_unchecked(u..u + w), pairs.image_y.get_unchecked(u..u + w));
+        let springs = springs.get_unchecked_mut(u..u + w);
+        let g = V::geometry(c, kin, i, j, imx, imy);
+        let (s0, s1) = V::load_springs(springs);
 
         // the kernel, operation for operation as sticking_kernel
-        let Stick { rsq, radsum, rinv, ccel, a0, a1, fs1, fs2, fnorm, .. } = stick::<ADVANCE>(c, &g, s0, s1);
+        let Stick { rsq, radsum, rinv, ccel, a0, a1, fs1, fs2, fnorm, .. } = stick::<V, ADVANCE>(c, &g, s0, s1);
         let Geometry { dx, dy, rad_i, rad_j, .. } = g;
-        let neg = |a| _mm256_xor_pd(a, splat(-0.0));
-        let touching = _mm256_cmp_pd(rsq, mul(radsum, radsum), _CMP_NGE_UQ);
-        let limit = mul(mul(fnorm, fnorm), splat(STICK_MARGIN));
-        let below = _mm256_cmp_pd(add(mul(fs1, fs1), mul(fs2, fs2)), limit, _CMP_LT_OQ);
-        let sticks = _mm256_and_pd(below, _mm256_cmp_pd(limit, splat(f64::MIN_POSITIVE), _CMP_GE_OQ));
-        let tor3 = mul(rinv, sub(mul(dx, fs2), mul(dy, fs1)));
-        let check = _mm256_andnot_pd(sticks, touching);
-        let keep = |v| _mm256_and_pd(touching, v);
-        _mm256_storeu_pd(b.fx[u..u + WIDTH].as_mut_ptr(), keep(add(mul(dx, ccel), fs1)));
-        _mm256_storeu_pd(b.fy[u..u + WIDTH].as_mut_ptr(), keep(add(mul(dy, ccel), fs2)));
-        _mm256_storeu_pd(b.ti[u..u + WIDTH].as_mut_ptr(), keep(mul(neg(rad_i), tor3)));
-        _mm256_storeu_pd(b.tj[u..u + WIDTH].as_mut_ptr(), keep(mul(neg(rad_j), tor3)));
-        let (touch_bits, check_bits) = (_mm256_movemask_pd(touching), _mm256_movemask_pd(check));
-        b.touching_bits |= (touch_bits as u64) << u;
-        b.check_bits |= (check_bits as u64) << u;
+        let touching = rsq.not_ge(radsum.mul(radsum));
+        let limit = fnorm.mul(fnorm).mul(V::splat(STICK_MARGIN));
+        let below = fs1.mul(fs1).add(fs2.mul(fs2)).lt(limit);
+        let sticks = V::both(below, limit.ge(V::splat(f64::MIN_POSITIVE)));
+        let tor3 = rinv.mul(dx.mul(fs2).sub(dy.mul(fs1)));
+        let check = V::but_not(touching, sticks);
+        dx.mul(ccel).add(fs1).keep(touching).store(&mut b.fx[u..]);
+        dy.mul(ccel).add(fs2).keep(touching).store(&mut b.fy[u..]);
+        rad_i.neg().mul(tor3).keep(touching).store(&mut b.ti[u..]);
+        rad_j.neg().mul(tor3).keep(touching).store(&mut b.tj[u..]);
+        b.touching_bits |= V::bits(touching) << u;
+        b.check_bits |= V::bits(check) << u;
         // the new springs, the flagged pairs' old ones kept for the exact kernel
-        let n0 = _mm256_permute4x64_pd(_mm256_blendv_pd(keep(a0), s0, check), SWAP_MIDDLE);
-        let n1 = _mm256_permute4x64_pd(_mm256_blendv_pd(keep(a1), s1, check), SWAP_MIDDLE);
-        _mm256_storeu_pd(sp, _mm256_unpacklo_pd(n0, n1));
-        _mm256_storeu_pd(sp.add(4), _mm256_unpackhi_pd(n0, n1));
+        V::store_springs(springs, a0.keep(touching).replaced(check, s0), a1.keep(touching).replaced(check, s1));
     }
 }
 
@@ -1435,6 +1698,8 @@ pub fn store_motion(records: &[Kinematics], x: &[f64], y: &[f64], vx: &[f64], vy
 /// omega, kick_v and kick_omega into the seven arrays of `motion`, in that order.
 pub fn load_motion(records: &[Kinematics], motion: [&mut [f64]; 7]) {
     let k = records.len();
+    // mutated only by the AVX2 path
+    #[allow(unused_mut)]
     let mut motion = motion.map(|a| &mut a[..k]);
     #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
     let from = 0;
@@ -1783,8 +2048,8 @@ mod tests {
         PairContext { i: &[], j: &[], image_x: &[], image_y: &[], lx: 2.5, ly: 2.5, offset: 0.4, vjump: 0.05, law, dt: 0.05, advance_history, prefetch: false }
     }
 
-    /// Both kernels, the AVX2 register groups and the generic block kernel, on one block of
-    /// random pairs (overlapping and apart, across images, springs from zero to far beyond the
+    /// Both kernels, the register groups (quads, and octets on AVX-512 builds) and the generic
+    /// block kernel, on one block of random pairs (overlapping and apart, across images, springs from zero to far beyond the
     /// Coulomb cone, one pair at zero distance): the same bits, NaNs alike.
     #[test]
     fn register_groups_give_the_generic_kernels_bits() {
@@ -1792,31 +2057,37 @@ mod tests {
         let pairs = PairSet { i: &i, j: &j, image_x: &imx, image_y: &imy, code: &[], index: None, ahead: &[] };
         for (law, advance) in laws().into_iter().flat_map(|law| [(law, true), (law, false)]) {
             let c = context(law, advance);
-            // the register groups, with the list's f64 image numbers and the candidates' i8 codes
-            fn groups<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &PairSet<T>, springs: &[[f64; 2]]) -> (Block, Vec<[f64; 2]>) {
+            // the register groups at each width the build has, with the list's f64 image numbers
+            // and the candidates' i8 codes, all the same bits
+            fn groups<V: lanes::Lanes, T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &PairSet<T>, springs: &[[f64; 2]]) -> (Block, Vec<[f64; 2]>) {
                 let (mut block, mut springs) = (Block::new(), springs.to_vec());
                 (block.touching_bits, block.check_bits) = (0, 0);
-                for u in (0..BLOCK).step_by(lanes::WIDTH) {
-                    // SAFETY: AVX2 is enabled (cfg); no other thread touches the records; u + 4 <= BLOCK,
-                    // and the sample's 40 records hold every index
+                for u in (0..BLOCK).step_by(V::WIDTH) {
+                    // SAFETY: the width's instructions are enabled (cfg); no other thread touches
+                    // the records; u + WIDTH <= BLOCK, and the sample's 40 records hold every index
                     unsafe {
                         if c.advance_history {
-                            lanes::sticking_group::<true, T>(c, kin, &mut block, u, pairs, &mut springs)
+                            lanes::sticking_group::<V, true, T>(c, kin, &mut block, u, pairs, &mut springs)
                         } else {
-                            lanes::sticking_group::<false, T>(c, kin, &mut block, u, pairs, &mut springs)
+                            lanes::sticking_group::<V, false, T>(c, kin, &mut block, u, pairs, &mut springs)
                         }
                     }
                 }
                 (block, springs)
             }
-            let (lanes_block, lanes_springs) = groups(&c, &kin, &pairs, &springs);
             let (code_x, code_y): (Vec<i8>, Vec<i8>) = (imx.iter().map(|&n| image_code(n)).collect(), imy.iter().map(|&n| image_code(n)).collect());
             let coded = PairSet { i: &i, j: &j, image_x: &code_x, image_y: &code_y, code: &[], index: None, ahead: &[] };
-            let (coded_block, coded_springs) = groups(&c, &kin, &coded, &springs);
-            assert_eq!((coded_block.touching_bits, coded_block.check_bits), (lanes_block.touching_bits, lanes_block.check_bits));
-            for u in 0..BLOCK {
-                for (a, b) in [(coded_block.fx[u], lanes_block.fx[u]), (coded_block.fy[u], lanes_block.fy[u]), (coded_block.ti[u], lanes_block.ti[u]), (coded_block.tj[u], lanes_block.tj[u]), (coded_springs[u][0], lanes_springs[u][0]), (coded_springs[u][1], lanes_springs[u][1])] {
-                    assert!(same(a, b), "i8 against f64 image codes, pair {u}");
+            let (lanes_block, lanes_springs) = groups::<lanes::Quad, f64>(&c, &kin, &pairs, &springs);
+            #[allow(unused_mut)]
+            let mut others = vec![("quads, i8 codes", groups::<lanes::Quad, i8>(&c, &kin, &coded, &springs))];
+            #[cfg(target_feature = "avx512dq")]
+            others.extend([("octets, f64 codes", groups::<lanes::Octet, f64>(&c, &kin, &pairs, &springs)), ("octets, i8 codes", groups::<lanes::Octet, i8>(&c, &kin, &coded, &springs))]);
+            for (name, (other_block, other_springs)) in &others {
+                assert_eq!((other_block.touching_bits, other_block.check_bits), (lanes_block.touching_bits, lanes_block.check_bits), "{name}");
+                for u in 0..BLOCK {
+                    for (a, b) in [(other_block.fx[u], lanes_block.fx[u]), (other_block.fy[u], lanes_block.fy[u]), (other_block.ti[u], lanes_block.ti[u]), (other_block.tj[u], lanes_block.tj[u]), (other_springs[u][0], lanes_springs[u][0]), (other_springs[u][1], lanes_springs[u][1])] {
+                        assert!(same(a, b), "{name} against quads with f64 codes, pair {u}");
+                    }
                 }
             }
             // the generic kernel on the whole block
@@ -1847,6 +2118,25 @@ mod tests {
             assert!(count(&|u| generic.touching[u] && !generic.check[u]) > 0, "no sticking pair");
             assert!(count(&|u| !generic.touching[u]) > 0, "no pair apart");
             assert!(count(&|u| generic.check[u]) > 0, "no pair flagged for the exact kernel");
+        }
+    }
+
+    /// The candidates' test a block at a time ([`near_bits`]: octets, then quads, then single
+    /// pairs) against the pair-by-pair inequality, on blocks that end in each part.
+    #[test]
+    fn near_bits_are_the_pairwise_test() {
+        let (kin, i, j, imx, imy, _) = sample_block();
+        let c = context(ContactLaw::default(), true);
+        for skin in [0.0, 0.05, 0.3] {
+            for k in [BLOCK, BLOCK - 4, BLOCK - 3, 3] {
+                let expected = (0..k).fold(0u64, |bits, u| {
+                    let p = pair_input(&c, &kin, i[u], j[u], imx[u], imy[u]);
+                    let cut = p.radius_i + p.radius_j + skin;
+                    bits | ((p.dx * p.dx + p.dy * p.dy < cut * cut) as u64) << u
+                });
+                assert_eq!(near_bits(&c, &kin, &i[..k], &j[..k], &imx[..k], &imy[..k], skin), expected, "skin {skin}, {k} pairs");
+                assert!(expected != 0 && expected.count_ones() < k as u32 || k == 3, "skin {skin}, {k} pairs: a block with pairs near and far");
+            }
         }
     }
 
