@@ -1,6 +1,7 @@
 //! The force loop: one pass over the pair list calls the contact kernel and adds each pair's
-//! force and torques onto its two particles in pair order; a second pass finishes the sums of
-//! the few particles whose pairs belong to more than one thread, and kicks.
+//! force and torques onto its two particles in pair order (each particle's sums in one 32-byte
+//! [`ForceSum`], one 256-bit add a pair end); a second pass finishes the sums of the few
+//! particles whose pairs belong to more than one thread, and kicks.
 //!
 //! The sum of a particle's pair forces is always taken in the order of the pairs (the
 //! incidence order of [`PairList`]): pairs are listed with i < j and sorted by i, so a serial
@@ -23,7 +24,7 @@
 //! geometry and the kernel a register of pairs at a time, reading the records directly (4 x 4
 //! transposes instead of the block's input arrays): eight pairs in 512-bit registers where the
 //! build has AVX-512 (F and DQ), then four in 256-bit ones, one kernel written once for both
-//! widths ([`lanes::Lanes`]); the exact pass takes four flagged pairs at a time. Each performs
+//! widths (`lanes::Lanes`); the exact pass takes four flagged pairs at a time. Each performs
 //! the same IEEE operations in the same order, so its bits are those of the generic kernels.
 //! (On the Zen 5 machine of the thirty-first to thirty-fifth sessions the eight-pair kernel
 //! made one-thread steps of 8000 disks 1.23-1.28x faster than four pairs; an AVX-512 kernel of
@@ -152,11 +153,48 @@ impl Kinematics {
     }
 }
 
+/// One particle's force and torque sums as a pair pass adds them (in pair order), in one
+/// 32-byte slot whose fourth lane stays zero: a pair adds onto each of its particles with one
+/// 256-bit load, add and store instead of three of each into three arrays (the same IEEE
+/// additions lane by lane). The pass's and the close's copy of the forces; the particle arrays
+/// get them at the end of a pass or region ([`ParticlePiece::store_forces`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(32))]
+pub struct ForceSum {
+    pub fx: f64,
+    pub fy: f64,
+    pub torque: f64,
+    /// Zero, the lane the 256-bit add carries along.
+    zero: f64,
+}
+
+impl ForceSum {
+    /// Add (fx, fy, torque) onto the sums.
+    #[inline(always)]
+    pub fn add(&mut self, fx: f64, fy: f64, torque: f64) {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+        // SAFETY: AVX2 is enabled for the whole build; the slot is 32-byte aligned and four f64
+        unsafe {
+            use std::arch::x86_64::{_mm256_add_pd, _mm256_load_pd, _mm256_set_pd, _mm256_store_pd};
+            let at = std::ptr::from_mut(self).cast::<f64>();
+            _mm256_store_pd(at, _mm256_add_pd(_mm256_load_pd(at), _mm256_set_pd(0.0, torque, fy, fx)));
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+        {
+            self.fx += fx;
+            self.fy += fy;
+            self.torque += torque;
+        }
+    }
+}
+
 /// Scratch of the force passes, kept between steps so that the step loop does not allocate:
-/// the kinematics records (one per particle) and, for a parallel region, the halo targets.
+/// the kinematics records and the force sums (one each per particle) and, for a parallel
+/// region, the halo targets.
 #[derive(Clone, Debug, Default)]
 pub struct PairWork {
     pub kin: Vec<Kinematics>,
+    pub sums: Vec<ForceSum>,
     pub targets: Targets,
     /// The threads' contact candidates, kept from one run to the next.
     pub contact: ContactCandidates,
@@ -177,13 +215,14 @@ pub struct ContactCandidates {
 }
 
 impl PairWork {
-    /// Size the kinematics records for n particles.
+    /// Size the kinematics records and force sums for n particles.
     pub fn resize(&mut self, n: usize) {
         self.kin.resize_with(n, Kinematics::default);
+        self.sums.resize(n, ForceSum::default());
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.kin.capacity() * std::mem::size_of::<Kinematics>() + self.targets.heap_bytes()
+        self.kin.capacity() * std::mem::size_of::<Kinematics>() + self.sums.capacity() * std::mem::size_of::<ForceSum>() + self.targets.heap_bytes()
             + (self.contact.x.capacity() + self.contact.y.capacity()) * 8
             + self.contact.lists.iter().map(CandidatePairs::heap_bytes).sum::<usize>()
     }
@@ -573,13 +612,11 @@ impl Block {
     }
 }
 
-/// Where a pair pass adds its results: the force and torque arrays of the particles
-/// [base, base + len) (the calling thread's piece), and the halo slots.
+/// Where a pair pass adds its results: the force sums of the particles [base, base + len) (the
+/// calling thread's piece), and the halo slots.
 pub struct Accumulator<'a> {
     pub base: usize,
-    pub fx: &'a mut [f64],
-    pub fy: &'a mut [f64],
-    pub torque: &'a mut [f64],
+    pub sums: &'a mut [ForceSum],
     pub slots: &'a [SharedF64],
     /// Where the x forces of the pairs across the top wall go (the stress protocol), if any.
     pub wall: Option<WallTap<'a>>,
@@ -611,10 +648,7 @@ impl Accumulator<'_> {
     #[inline(always)]
     fn add(&mut self, target: u32, fx: f64, fy: f64, torque: f64) {
         if target & SLOT == 0 {
-            let t = target as usize;
-            self.fx[t] += fx;
-            self.fy[t] += fy;
-            self.torque[t] += torque;
+            self.sums[target as usize].add(fx, fy, torque);
         } else {
             let s = 3 * (target & !SLOT) as usize;
             let s = &self.slots[s..s + 3];
@@ -657,8 +691,7 @@ impl Accumulator<'_> {
                 return;
             }
         }
-        let n = self.fx.len();
-        let (fx, fy, tq) = (&mut self.fx[..n], &mut self.fy[..n], &mut self.torque[..n]);
+        let sums = &mut *self.sums;
         let base = self.base;
         // the touching pairs only: the others' results are +0 (the kernel masks them), and
         // adding +0 or -0 leaves a sum that starts at +0 as it is, so skipping them changes no
@@ -668,12 +701,8 @@ impl Accumulator<'_> {
             let u = touching.trailing_zeros() as usize;
             touching &= touching - 1;
             let (a, c) = (i[u] as usize - base, j[u] as usize - base);
-            fx[a] += b.fx[u];
-            fy[a] += b.fy[u];
-            tq[a] += b.ti[u];
-            fx[c] += -b.fx[u];
-            fy[c] += -b.fy[u];
-            tq[c] += b.tj[u];
+            sums[a].add(b.fx[u], b.fy[u], b.ti[u]);
+            sums[c].add(-b.fx[u], -b.fy[u], b.tj[u]);
         }
     }
 
@@ -703,7 +732,7 @@ impl Accumulator<'_> {
 #[allow(clippy::too_many_arguments)]
 pub fn contact_candidates(c: &PairContext, kin: &[Kinematics], range: std::ops::Range<usize>, skin: f64, springs: &mut [[f64; 2]], code: &[[u32; 2]], acc: &mut Accumulator, out: &mut CandidatePairs) {
     // a pair whose j lies beyond the accumulator's particles crosses to a higher piece
-    let piece_end = (acc.base + acc.fx.len()) as u32;
+    let piece_end = (acc.base + acc.sums.len()) as u32;
     let k = range.len();
     let springs = &mut springs[..k];
     let (li, lj, imx, imy) = (&c.i[range.clone()], &c.j[range.clone()], &c.image_x[range.clone()], &c.image_y[range]);
@@ -990,7 +1019,7 @@ pub fn pair_piece_in<T: ImageCode>(c: &PairContext, kin: &[Kinematics], pairs: &
 const PREFETCH_PAIRS: usize = 2 * BLOCK;
 
 /// Ask for the cache lines that the pairs with these j will read and add to: each j's record
-/// and force sums (a hint; no value changes). The j of the next cell row are first met a row
+/// and force sums (two lines; a hint, no value changes). The j of the next cell row are first met a row
 /// of particles ahead of their i; beyond the last-level cache their records and sums come from
 /// memory, and the hardware's prefetchers, which follow the pass's streams, do not ask for them
 /// (the pass's loads of records took a third of its samples at 512000 disks).
@@ -1002,15 +1031,13 @@ fn prefetch_targets(kin: &[Kinematics], acc: &Accumulator, j: &[u32]) {
         // addresses by wrapping arithmetic, unchecked: a j beyond the piece (a crossing pair,
         // summed in slots) names a line the pass does not need, which costs a wasted request
         let records = kin.as_ptr();
-        let sums = [acc.fx.as_ptr(), acc.fy.as_ptr(), acc.torque.as_ptr()].map(|a| a.wrapping_sub(acc.base));
+        let sums = acc.sums.as_ptr().wrapping_sub(acc.base);
         for &q in j {
             let q = q as usize;
             // SAFETY: a prefetch neither reads nor writes memory, and faults on no address
             unsafe {
                 _mm_prefetch::<_MM_HINT_T0>(records.wrapping_add(q).cast());
-                for s in sums {
-                    _mm_prefetch::<_MM_HINT_T0>(s.wrapping_add(q).cast());
-                }
+                _mm_prefetch::<_MM_HINT_T0>(sums.wrapping_add(q).cast());
             }
         }
     }
@@ -1153,7 +1180,7 @@ fn sticking_kernel<const ADVANCE: bool>(law: &ContactLaw, dt: f64, b: &mut Block
 /// lane (no fused multiply-add), so the same bits, without the block's input arrays.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod lanes {
-    use super::{Block, ContactLaw, ImageCode, Kinematics, PairContext, PairSet, STICK_MARGIN};
+    use super::{Block, ContactLaw, ForceSum, ImageCode, Kinematics, PairContext, PairSet, STICK_MARGIN};
     use std::arch::x86_64::*;
 
     pub const WIDTH: usize = 4;
@@ -1224,6 +1251,27 @@ mod lanes {
             for (a, v) in motion.iter_mut().zip(first.into_iter().chain([om, kick_v, kick_omega])) {
                 _mm256_storeu_pd(a[q..q + WIDTH].as_mut_ptr(), v);
             }
+        }
+        grouped
+    }
+
+    /// [`super::take_sums`] four particles at a time (a 4 x 4 transpose); returns how many it
+    /// took (a multiple of 4).
+    #[inline(always)]
+    pub unsafe fn take_sums(sums: &mut [ForceSum], fx: &mut [f64], fy: &mut [f64], torque: &mut [f64]) -> usize {
+        let k = sums.len().min(fx.len()).min(fy.len()).min(torque.len());
+        let grouped = k / WIDTH * WIDTH;
+        for q in (0..grouped).step_by(WIDTH) {
+            // a slot is 32-byte aligned and holds four f64; q + 3 < k
+            let base = sums.as_mut_ptr().add(q);
+            let at = |l: usize| base.add(l).cast::<f64>();
+            let [sx, sy, st, _] = transpose([_mm256_load_pd(at(0)), _mm256_load_pd(at(1)), _mm256_load_pd(at(2)), _mm256_load_pd(at(3))]);
+            for l in 0..WIDTH {
+                _mm256_store_pd(at(l), _mm256_setzero_pd());
+            }
+            _mm256_storeu_pd(fx[q..q + WIDTH].as_mut_ptr(), sx);
+            _mm256_storeu_pd(fy[q..q + WIDTH].as_mut_ptr(), sy);
+            _mm256_storeu_pd(torque[q..q + WIDTH].as_mut_ptr(), st);
         }
         grouped
     }
@@ -1714,6 +1762,23 @@ pub fn load_motion(records: &[Kinematics], motion: [&mut [f64]; 7]) {
     }
 }
 
+/// The force sums into the arrays of `forces` (fx, fy, torque; at least as long), and the sums
+/// zeroed: the close takes them in the arrays its loop vectorises over and leaves them ready
+/// for the next pair pass.
+pub fn take_sums(sums: &mut [ForceSum], forces: [&mut [f64]; 3]) {
+    let k = sums.len();
+    let [fx, fy, tq] = forces.map(|a| &mut a[..k]);
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    let from = 0;
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    // SAFETY: AVX2 is enabled for the whole build; the slices above bound every index
+    let from = unsafe { lanes::take_sums(sums, fx, fy, tq) };
+    for q in from..k {
+        (fx[q], fy[q], tq[q]) = (sums[q].fx, sums[q].fy, sums[q].torque);
+        sums[q] = ForceSum::default();
+    }
+}
+
 /// A thread's range of the particle arrays, [base, base + len), for the per-particle passes.
 pub struct ParticlePiece<'a> {
     pub base: usize,
@@ -1725,6 +1790,9 @@ pub struct ParticlePiece<'a> {
     pub fx: &'a mut [f64],
     pub fy: &'a mut [f64],
     pub torque: &'a mut [f64],
+    /// The force sums the pair pass adds onto and the close reads ([`ForceSum`]); the three
+    /// arrays above get them at the end ([`ParticlePiece::store_forces`]).
+    pub sums: &'a mut [ForceSum],
     pub mass: &'a [f64],
     pub inertia_factor: &'a [f64],
     pub radius: &'a [f64],
@@ -1732,8 +1800,9 @@ pub struct ParticlePiece<'a> {
 }
 
 impl<'a> ParticlePiece<'a> {
-    /// The whole of `p` as one piece.
-    pub fn whole(p: &'a mut Particles) -> Self {
+    /// The whole of `p` as one piece, with `sums` (one per particle) for its force sums.
+    pub fn whole(p: &'a mut Particles, sums: &'a mut [ForceSum]) -> Self {
+        assert_eq!(sums.len(), p.len(), "one force sum per particle");
         ParticlePiece {
             base: 0,
             x: &mut p.x,
@@ -1744,6 +1813,7 @@ impl<'a> ParticlePiece<'a> {
             fx: &mut p.fx,
             fy: &mut p.fy,
             torque: &mut p.torque,
+            sums,
             mass: &p.mass,
             inertia_factor: &p.inertia_factor,
             radius: &p.radius,
@@ -1775,9 +1845,9 @@ impl<'a> ParticlePiece<'a> {
 
     /// Cut `p` into the consecutive pieces `starts[t]..starts[t + 1]` (ascending, from 0 to the
     /// particle count).
-    pub fn split(p: &'a mut Particles, starts: &[usize]) -> Vec<Self> {
+    pub fn split(p: &'a mut Particles, sums: &'a mut [ForceSum], starts: &[usize]) -> Vec<Self> {
         let mut out = Vec::with_capacity(starts.len().saturating_sub(1));
-        let mut rest = ParticlePiece::whole(p);
+        let mut rest = ParticlePiece::whole(p, sums);
         for w in starts.windows(2) {
             let (head, tail) = rest.split_at(w[1] - w[0]);
             out.push(head);
@@ -1795,13 +1865,14 @@ impl<'a> ParticlePiece<'a> {
         let (fx0, fx1) = self.fx.split_at_mut(k);
         let (fy0, fy1) = self.fy.split_at_mut(k);
         let (t0, t1) = self.torque.split_at_mut(k);
+        let (s0, s1) = self.sums.split_at_mut(k);
         let (m0, m1) = self.mass.split_at(k);
         let (i0, i1) = self.inertia_factor.split_at(k);
         let (r0, r1) = self.radius.split_at(k);
         let (o0, o1) = self.role.split_at(k);
         (
-            ParticlePiece { base: self.base, x: x0, y: y0, vx: vx0, vy: vy0, omega: w0, fx: fx0, fy: fy0, torque: t0, mass: m0, inertia_factor: i0, radius: r0, role: o0 },
-            ParticlePiece { base: self.base + k, x: x1, y: y1, vx: vx1, vy: vy1, omega: w1, fx: fx1, fy: fy1, torque: t1, mass: m1, inertia_factor: i1, radius: r1, role: o1 },
+            ParticlePiece { base: self.base, x: x0, y: y0, vx: vx0, vy: vy0, omega: w0, fx: fx0, fy: fy0, torque: t0, sums: s0, mass: m0, inertia_factor: i0, radius: r0, role: o0 },
+            ParticlePiece { base: self.base + k, x: x1, y: y1, vx: vx1, vy: vy1, omega: w1, fx: fx1, fy: fy1, torque: t1, sums: s1, mass: m1, inertia_factor: i1, radius: r1, role: o1 },
         )
     }
 
@@ -1840,16 +1911,24 @@ impl<'a> ParticlePiece<'a> {
         }
     }
 
-    /// Zero this piece's forces and torques (before a pair pass adds onto them).
+    /// Zero this piece's force sums (before a pair pass adds onto them).
     pub fn clear_forces(&mut self) {
-        self.fx.fill(0.0);
-        self.fy.fill(0.0);
-        self.torque.fill(0.0);
+        self.sums.fill(ForceSum::default());
+    }
+
+    /// This piece's force sums into its force and torque arrays (at the end of a pass or
+    /// region, for what reads the particles).
+    pub fn store_forces(&mut self) {
+        let k = self.len();
+        let (fx, fy, tq, sums) = (&mut self.fx[..k], &mut self.fy[..k], &mut self.torque[..k], &self.sums[..k]);
+        for (q, s) in sums.iter().enumerate() {
+            (fx[q], fy[q], tq[q]) = (s.fx, s.fy, s.torque);
+        }
     }
 
     /// The accumulator of a pair pass onto this piece.
     pub fn accumulator<'b>(&'b mut self, slots: &'b [SharedF64]) -> Accumulator<'b> {
-        Accumulator { base: self.base, fx: self.fx, fy: self.fy, torque: self.torque, slots, wall: None }
+        Accumulator { base: self.base, sums: self.sums, slots, wall: None }
     }
 
     /// Ask for the lines that this piece's halo close will touch (a hint; no value changes):
@@ -1882,12 +1961,12 @@ impl<'a> ParticlePiece<'a> {
     /// kick ([`crate::integrator::close_piece`]).
     pub fn gather_halo(&mut self, halo_start: &[u32], halo: &[u32], slots: &[SharedF64]) {
         let k = self.len();
-        let (fx, fy, tq) = (&mut self.fx[..k], &mut self.fy[..k], &mut self.torque[..k]);
+        let sums = &mut self.sums[..k];
         let (base, end) = (self.base as u32, (self.base + k) as u32);
         let mine = &halo[halo.partition_point(|&a| a < base)..halo.partition_point(|&a| a < end)];
         for &a in mine {
-            let q = (a - base) as usize;
-            (fx[q], fy[q], tq[q]) = slot_sum(slots, halo_start[a as usize] as usize, halo_start[a as usize + 1] as usize);
+            let s = &mut sums[(a - base) as usize];
+            (s.fx, s.fy, s.torque) = slot_sum(slots, halo_start[a as usize] as usize, halo_start[a as usize + 1] as usize);
         }
     }
 }
@@ -1902,10 +1981,11 @@ pub fn compute(p: &mut Particles, b: &LeesEdwards, list: &mut PairList, law: &Co
     work.resize(n);
     let mut springs = std::mem::take(&mut list.spring);
     let ctx = PairContext::new(list, b, law, dt, advance_history);
-    let mut piece = ParticlePiece::whole(p);
+    let mut piece = ParticlePiece::whole(p, &mut work.sums);
     piece.store_kinematics(&work.kin);
     piece.clear_forces();
     pair_piece(&ctx, &work.kin, &PairSet::all(list), &mut springs, &mut piece.accumulator(&[]), out);
+    piece.store_forces();
     list.spring = springs;
     list.work = work;
 }
@@ -2178,8 +2258,8 @@ mod tests {
         let (kin, i, mut j, imx, imy, mut springs) = sample_block();
         j[9] = kin.len() as u32;
         let pairs = PairSet { i: &i, j: &j, image_x: &imx, image_y: &imy, code: &[], index: None, ahead: &[] };
-        let (mut fx, mut fy, mut torque) = (vec![0.0; kin.len() + 1], vec![0.0; kin.len() + 1], vec![0.0; kin.len() + 1]);
-        let mut acc = Accumulator { base: 0, fx: &mut fx, fy: &mut fy, torque: &mut torque, slots: &[], wall: None };
+        let mut sums = vec![ForceSum::default(); kin.len() + 1];
+        let mut acc = Accumulator { base: 0, sums: &mut sums, slots: &[], wall: None };
         pair_piece(&context(ContactLaw::default(), true), &kin, &pairs, &mut springs, &mut acc, &mut []);
     }
 

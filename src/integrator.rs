@@ -5,7 +5,7 @@
 //! ([`open_piece`], [`close_piece`]) move all alike, a wall disk with zero kick factors
 //! ([`ParticlePiece::set_kick_factors`]), so that it drifts at the velocity its wall gave it.
 
-use crate::forces::{load_motion, store_motion, Kinematics, ParticlePiece};
+use crate::forces::{load_motion, store_motion, take_sums, ForceSum, Kinematics, ParticlePiece};
 use crate::state::{Particles, Role};
 
 /// v += dt/2 F/m, x += dt v, omega += dt/2 T/I.
@@ -96,23 +96,24 @@ pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: 
     // the rare case (a region's last step, no reference yet): on the arrays
     p.load_motion(kin);
     let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
-    let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
+    let sums = &p.sums[..k];
     let records = &kin[p.base..p.base + k];
     let open = next.is_some();
     let mut finite = true;
     for q in 0..k {
         let (dtfm, dtirotate) = (records[q].kick_v.get(), records[q].kick_omega.get());
-        vx[q] += dtfm * fx[q];
-        vy[q] += dtfm * fy[q];
-        om[q] += dtirotate * tq[q];
+        let ForceSum { fx, fy, torque, .. } = sums[q];
+        vx[q] += dtfm * fx;
+        vy[q] += dtfm * fy;
+        om[q] += dtirotate * torque;
         // v * 0 is 0 for finite v, NaN otherwise (the test of Simulation::check_finite)
         finite &= vx[q] * 0.0 + vy[q] * 0.0 + om[q] * 0.0 == 0.0;
         if open {
-            vx[q] += dtfm * fx[q];
-            vy[q] += dtfm * fy[q];
+            vx[q] += dtfm * fx;
+            vy[q] += dtfm * fy;
             x[q] += dt * vx[q];
             y[q] += dt * vy[q];
-            om[q] += dtirotate * tq[q];
+            om[q] += dtirotate * torque;
         }
     }
     if open {
@@ -121,16 +122,16 @@ pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: 
     (finite, next.map(|o| finish_opening(p, o, kin)))
 }
 
-/// Particles per stretch of [`close_and_open`]: its arrays (14 f64 a particle) and records
+/// Particles per stretch of [`close_and_open`]: its arrays and force sums (18 f64 a particle) and records
 /// (a line each) stay in the L1 cache until the records are stored.
 const CLOSE_STRETCH: usize = 256;
 
 /// The usual case of [`close_piece`], both references there, on the piece's particles
 /// `range` (local indices; the references are piece-long): one loop that vectorises, for the
 /// close, the opening, both displacement maxima (the arithmetic of
-/// [`crate::neighbours::max_displacement2`]) and the zeroing of the forces for the next pair
-/// pass, with one read of each array; stretch by stretch, the motion from the records into
-/// stack arrays and back into the records. The particle arrays of the motion are neither read
+/// [`crate::neighbours::max_displacement2`]), with one read of each array; stretch by stretch,
+/// the motion from the records and the forces from their sums (zeroed there for the next pair
+/// pass, [`take_sums`]) into stack arrays, and the motion back into the records. The particle arrays of the motion are neither read
 /// nor written: beyond the caches they would cost about 120 bytes a particle-step (read,
 /// written, and the written lines' fills). The team closes a piece in several ranges as its
 /// pair pass completes them ([`crate::team`]); the flag and the maxima of the ranges combine by
@@ -138,7 +139,7 @@ const CLOSE_STRETCH: usize = 256;
 pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64], &[f64], f64), (xs, ys, strains): (&[f64], &[f64], f64), kin: &[Kinematics], range: std::ops::Range<usize>, motion: &mut CloseStretch) -> (bool, Displacements) {
     crate::forces::align_frame!();
     let k = p.len();
-    let (fx, fy, tq) = (&mut p.fx[..k], &mut p.fy[..k], &mut p.torque[..k]);
+    let sums = &mut p.sums[..k];
     let (x0, y0, xs, ys) = (&x0[..k], &y0[..k], &xs[..k], &ys[..k]);
     // the region's first opening stored the radii, its start the kick factors
     let records = &kin[p.base..p.base + k];
@@ -148,10 +149,10 @@ pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64]
     for from in range.clone().step_by(CLOSE_STRETCH) {
         let to = range.end.min(from + CLOSE_STRETCH);
         let len = to - from;
-        let CloseStretch { x, y, vx, vy, omega, kick_v, kick_omega } = &mut *motion;
-        let [x, y, vx, vy, om, kick_v, kick_omega] = [x, y, vx, vy, omega, kick_v, kick_omega].map(|a| &mut a[..len]);
+        let CloseStretch { x, y, vx, vy, omega, kick_v, kick_omega, fx, fy, torque } = &mut *motion;
+        let [x, y, vx, vy, om, kick_v, kick_omega, fx, fy, tq] = [x, y, vx, vy, omega, kick_v, kick_omega, fx, fy, torque].map(|a| &mut a[..len]);
         load_motion(&records[from..to], [&mut *x, &mut *y, &mut *vx, &mut *vy, &mut *om, &mut *kick_v, &mut *kick_omega]);
-        let (fx, fy, tq) = (&mut fx[from..to], &mut fy[from..to], &mut tq[from..to]);
+        take_sums(&mut sums[from..to], [&mut *fx, &mut *fy, &mut *tq]);
         let (x0, y0, xs, ys) = (&x0[from..to], &y0[from..to], &xs[from..to], &ys[from..to]);
         for q in 0..len {
             let (dtfm, dtirotate) = (kick_v[q], kick_omega[q]);
@@ -163,7 +164,6 @@ pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64]
             omq += dtirotate * t;
             let (xq, yq) = (x[q] + dt * vxq, y[q] + dt * vyq);
             (vx[q], vy[q], om[q], x[q], y[q]) = (vxq, vyq, omq, xq, yq);
-            (fx[q], fy[q], tq[q]) = (0.0, 0.0, 0.0);
             let (ux, uy) = (xq - x0[q] - strain0 * y0[q], yq - y0[q]);
             list = list.max((ux * ux + uy * uy).to_bits());
             let (ux, uy) = (xq - xs[q] - strains * ys[q], yq - ys[q]);
@@ -187,11 +187,14 @@ pub struct CloseStretch {
     omega: [f64; CLOSE_STRETCH],
     kick_v: [f64; CLOSE_STRETCH],
     kick_omega: [f64; CLOSE_STRETCH],
+    fx: [f64; CLOSE_STRETCH],
+    fy: [f64; CLOSE_STRETCH],
+    torque: [f64; CLOSE_STRETCH],
 }
 
 impl Default for CloseStretch {
     fn default() -> Self {
-        CloseStretch { x: [0.0; CLOSE_STRETCH], y: [0.0; CLOSE_STRETCH], vx: [0.0; CLOSE_STRETCH], vy: [0.0; CLOSE_STRETCH], omega: [0.0; CLOSE_STRETCH], kick_v: [0.0; CLOSE_STRETCH], kick_omega: [0.0; CLOSE_STRETCH] }
+        CloseStretch { x: [0.0; CLOSE_STRETCH], y: [0.0; CLOSE_STRETCH], vx: [0.0; CLOSE_STRETCH], vy: [0.0; CLOSE_STRETCH], omega: [0.0; CLOSE_STRETCH], kick_v: [0.0; CLOSE_STRETCH], kick_omega: [0.0; CLOSE_STRETCH], fx: [0.0; CLOSE_STRETCH], fy: [0.0; CLOSE_STRETCH], torque: [0.0; CLOSE_STRETCH] }
     }
 }
 

@@ -540,7 +540,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
     let cross = wall.as_ref().map(|_| CrossPairs::of(list, &sim.particles.role));
     let wall_start: Option<TopWall> = wall.as_ref().map(|(w, _)| **w);
 
-    let particle_pieces = ParticlePiece::split(&mut sim.particles, &starts);
+    let particle_pieces = ParticlePiece::split(&mut sim.particles, &mut work.sums, &starts);
     let mut pair_pieces = Vec::with_capacity(threads);
     let mut contact_pieces: Vec<(CandidatePairs, &mut [f64], &mut [f64])> = Vec::with_capacity(threads);
     let (mut springs_rest, mut record_rest) = (&mut spring[..], &mut sim.pair_forces[..]);
@@ -815,6 +815,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             forces_zeroed = true;
         };
         candidates.store_springs(springs);
+        // the region's forces into the particle arrays (the first opening of the next reads them)
+        piece.store_forces();
         let busy_s = clock.elapsed().saturating_sub(waits.0).as_secs_f64();
         (region, candidates, offset_s, (top, trace), [busy_s, waits.0.as_secs_f64()])
     };
