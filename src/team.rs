@@ -956,15 +956,16 @@ fn spin_recv_or_end<T>(r: &std::sync::mpsc::Receiver<T>) -> Option<T> {
 }
 
 /// The heap bytes a particle of the race's scene takes (`fricjam bench --scaling --json`,
-/// `bytes_per_particle`: 573 on one thread, thirty-second session), rounded up.
-const STATE_BYTES_PER_PARTICLE: usize = 576;
+/// `bytes_per_particle`: 605 on one thread since the force sums of the thirty-fifth session,
+/// 573 before), rounded up.
+const STATE_BYTES_PER_PARTICLE: usize = 608;
 
 /// The last-level cache assumed where Linux does not give one: the size of the machines' L3
 /// that these figures come from.
 const ASSUMED_LAST_LEVEL_CACHE: usize = 32 << 20;
 
 /// The systems whose state outgrows the last-level cache (CPU 0's, from sysfs;
-/// [`ASSUMED_LAST_LEVEL_CACHE`] where there is none): 58254 particles and more with a 32 MiB
+/// [`ASSUMED_LAST_LEVEL_CACHE`] where there is none): 55188 particles and more with a 32 MiB
 /// L3. From there on, by default, the pair pass prefetches ([`PairContext::prefetch`]) and
 /// closes each particle as soon as its pairs are done, while its record and forces are in
 /// cache, instead of in a pass of its own (the sweep). The bits are the same either way. In
