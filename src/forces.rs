@@ -27,7 +27,7 @@
 //! widths (`lanes::Lanes`); the exact pass takes four flagged pairs at a time. Each performs
 //! the same IEEE operations in the same order, so its bits are those of the generic kernels.
 //! (On the Zen 5 machine of the thirty-first to thirty-fifth sessions the eight-pair kernel
-//! made one-thread steps of 8000 disks 1.23-1.28x faster than four pairs; an AVX-512 kernel of
+//! made one-thread steps of 8000 disks 1.23-1.29x faster than four pairs; an AVX-512 kernel of
 //! the eleventh session had been 9 % slower on that session's machine. The divider is not
 //! what bounds the pass: a 1/r from a single-precision seed and two Newton steps in place of
 //! the square root and the two divisions made it about 12 % slower (docs/speed-log.md,
@@ -553,7 +553,8 @@ pub const BLOCK: usize = 64;
 const _: () = assert!(BLOCK <= 64, "a block's flags are the bits of a u64");
 
 /// A cache line on the stack: one in a function's frame ([`align_frame!`]) makes the compiler
-/// align the frame to 64 bytes, and with it every 256-bit spill slot to 32.
+/// align the frame to 64 bytes, and with it every 256-bit spill slot to 32 and every 512-bit
+/// one to 64 (aligned moves in the disassembly).
 #[repr(C, align(64))]
 pub(crate) struct FrameAnchor(pub(crate) u8);
 
