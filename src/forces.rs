@@ -1642,8 +1642,8 @@ mod lanes {
     /// and springs; returns the sliding ones as bits l of `us[l]`.
     #[inline(always)]
     pub unsafe fn exact_group<const ADVANCE: bool, T: ImageCode>(c: &PairContext, kin: &[Kinematics], b: &mut Block, us: [usize; 4], pairs: &PairSet<T>, springs: &mut [[f64; 2]]) -> i32 {
-        let (add, sub, mul, div) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b), |a, b| _mm256_div_pd(a, b));
-        let splat = |v: f64| _mm256_set1_pd(v);
+        let (add, sub, mul, div) = (Quad::add, Quad::sub, Quad::mul, Quad::div);
+        let splat = Quad::splat;
         let (i, j) = (us.map(|u| pairs.i[u]), us.map(|u| pairs.j[u]));
         let (imx, imy) = (us.map(|u| pairs.image_x[u]), us.map(|u| pairs.image_y[u]));
         let g = Quad::geometry(c, kin, &i, &j, &imx, &imy);
@@ -1651,8 +1651,7 @@ mod lanes {
         let s1 = _mm256_set_pd(springs[us[3]][1], springs[us[2]][1], springs[us[1]][1], springs[us[0]][1]);
         let Stick { rinv, ccel, vtr1, vtr2, a0, a1, shr2, fs1, fs2, fnorm, .. } = stick::<Quad, ADVANCE>(c, &g, s0, s1);
         let (Geometry { dx, dy, rad_i, rad_j, .. }, ContactLaw { kt, gamma_t, .. }) = (g, c.law);
-        let neg = |a| _mm256_xor_pd(a, splat(-0.0));
-        let fs = _mm256_sqrt_pd(add(mul(fs1, fs1), mul(fs2, fs2)));
+        let fs = add(mul(fs1, fs1), mul(fs2, fs2)).sqrt();
         let sliding = _mm256_cmp_pd(fs, fnorm, _CMP_GT_OQ);
         let has_spring = _mm256_cmp_pd(shr2, splat(0.0), _CMP_NEQ_UQ);
         let scale = div(fnorm, fs);
@@ -1666,7 +1665,7 @@ mod lanes {
         let (fs1, fs2) = (limited(fs1), limited(fs2));
         let tor3 = mul(rinv, sub(mul(dx, fs2), mul(dy, fs1)));
         let mut out = [[0.0f64; 4]; 6];
-        for (o, v) in out.iter_mut().zip([add(mul(dx, ccel), fs1), add(mul(dy, ccel), fs2), mul(neg(rad_i), tor3), mul(neg(rad_j), tor3), n0, n1]) {
+        for (o, v) in out.iter_mut().zip([add(mul(dx, ccel), fs1), add(mul(dy, ccel), fs2), mul(rad_i.neg(), tor3), mul(rad_j.neg(), tor3), n0, n1]) {
             _mm256_storeu_pd(o.as_mut_ptr(), v);
         }
         for (l, &u) in us.iter().enumerate() {
