@@ -182,10 +182,11 @@ pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, 
     let (mut ta, mut tb) = (Tally::new(a, steps), Tally::new(b, steps));
     let (mut done, mut probes, mut throughput_probes, mut copies, mut b_over_a) = (0, Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut free: Vec<Simulation> = (0..threads).map(|_| b.clone().with_execution(Execution::Serial)).collect();
-    let mut free_s = 0.0;
+    let (mut free_s, mut by_turn) = (0.0, Vec::new());
     while done < steps {
         let turn = TURN_STEPS.min(steps - done);
         let (wa, wb) = (ta.wall_s, tb.wall_s);
+        let (account_a, account_b) = (a.list.work.cut.account.clone(), b.list.work.cut.account.clone());
         if probes.len() % 2 == 0 {
             ta.run(a, turn)?;
             tb.run(b, turn)?;
@@ -193,10 +194,20 @@ pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, 
             tb.run(b, turn)?;
             ta.run(a, turn)?;
         }
-        b_over_a.push((tb.wall_s - wb) / (ta.wall_s - wa));
-        free_s += copies_turn(&mut free, turn)?;
+        let speedup = (tb.wall_s - wb) / (ta.wall_s - wa);
+        b_over_a.push(speedup);
+        let copies_s = copies_turn(&mut free, turn)?;
+        free_s += copies_s;
         probes.push(machine_speedup(threads));
-        throughput_probes.push(machine_throughput_speedup(threads));
+        let throughput = machine_throughput_speedup(threads);
+        throughput_probes.push(throughput);
+        by_turn.push(TurnRecord {
+            thread_speedup: speedup,
+            copies_speedup: threads as f64 * (tb.wall_s - wb) / copies_s,
+            machine_throughput_speedup: throughput,
+            busy_wait_us_per_step: a.list.work.cut.account.per_step_since(&account_a).unwrap_or_default(),
+            one_thread_busy_us_per_step: b.list.work.cut.account.per_step_since(&account_b).and_then(|t| t.first().map(|t| t[0])),
+        });
         copies.push(copies_speedup(b, threads, COPY_STEPS)?);
         done += turn;
     }
@@ -209,7 +220,27 @@ pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, 
         machine_throughput_speedup: mean(&throughput_probes),
         copies_speedup: mean(&copies),
         b_over_a,
+        by_turn,
     })
+}
+
+/// One pair of turns of [`run_engines_in_turns`], with the turn of copies after it: where a
+/// low speed-up came from. Where both threads' busy time a step nearly doubles while their
+/// waits stay small and the one-thread turn beside it keeps its pace, the two threads shared
+/// one core's time for that turn (on a virtual machine, its two CPUs on one physical core).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct TurnRecord {
+    /// The one-thread turn's wall time over the threaded turn's.
+    pub thread_speedup: f64,
+    /// `threads` x the one-thread turn's wall time over the turn of copies' wall time.
+    pub copies_speedup: f64,
+    /// [`machine_throughput_speedup`] right after the copies.
+    pub machine_throughput_speedup: f64,
+    /// Each thread's `[busy, waiting]` microseconds a step inside the threaded turn's regions
+    /// (empty if the account started anew in the turn).
+    pub busy_wait_us_per_step: Vec<[f64; 2]>,
+    /// The one-thread turn's busy microseconds a step inside its regions.
+    pub one_thread_busy_us_per_step: Option<f64>,
 }
 
 /// What [`run_engines_in_turns`] measured.
@@ -228,6 +259,8 @@ pub struct Turns {
     /// Each pair of turns' wall time of `b` over that of `a` (a's speed-up in that pair), in
     /// order: how much the machine moved during the runs.
     pub b_over_a: Vec<f64>,
+    /// Each pair of turns in detail, in order.
+    pub by_turn: Vec<TurnRecord>,
 }
 
 /// One turn of `copies` (one-thread engines) at once, each on a new thread of its own, run as
@@ -546,6 +579,9 @@ pub struct Race {
     /// The speed-up in each pair of turns, in order (`thread_speedup` is that of their sums):
     /// its spread is the machine's drift during the race. Empty on one thread.
     pub thread_speedup_by_turns: Vec<f64>,
+    /// Each pair of turns in detail, in order: the speed-up, the copies' turn after it and the
+    /// threads' busy and waiting time ([`TurnRecord`]). Empty on one thread.
+    pub turns: Vec<TurnRecord>,
     /// [`machine_speedup`] after each pair of turns, averaged: what the machine itself gave
     /// `threads` threads over one meanwhile.
     pub machine_thread_speedup: Option<f64>,
@@ -600,7 +636,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         let mut one = sim.clone();
         one.execution = Execution::Serial;
         let turns = run_engines_in_turns(&mut sim, &mut one, req.steps, threads)?;
-        let probes = ([turns.machine_speedup, turns.machine_throughput_speedup], turns.copies_speedup, turns.copies_in_turns_speedup, turns.b_over_a);
+        let probes = ([turns.machine_speedup, turns.machine_throughput_speedup], turns.copies_speedup, turns.copies_in_turns_speedup, (turns.b_over_a, turns.by_turn));
         (turns.a, Some((turns.b, probes)))
     } else {
         (run_engine(&mut sim, req.steps)?, None)
@@ -610,9 +646,9 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
     let lammps: Vec<LammpsPair> = before.into_iter().filter_map(|b| after.iter().find(|a| a.ranks == b.ranks).map(|a| LammpsPair::of(b, a))).collect();
     let (single, probes) = single.unzip();
     let one_busy = single.as_ref().and_then(|s| s.thread_busy_wait_us_per_step.as_ref()).and_then(|t| t.first()).map(|t| t[0]);
-    let (machine, machine_throughput, copies, copies_in_turns, by_turns) = match probes {
+    let (machine, machine_throughput, copies, copies_in_turns, (by_turns, turn_records)) = match probes {
         Some(([m, mt], c, ct, t)) => (Some(m), Some(mt), Some(c), Some(ct), t),
-        None => (None, None, None, None, Vec::new()),
+        None => (None, None, None, None, (Vec::new(), Vec::new())),
     };
     let best = lammps.iter().map(|l| l.atom_steps_per_s).fold(f64::NAN, f64::max);
     let get = |r: usize, f: fn(&LammpsPair) -> f64| lammps.iter().find(|l| l.ranks == r).map(f);
@@ -642,6 +678,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         engine_1thread_atom_steps_per_s: single.as_ref().map(|s| s.atom_steps_per_s),
         thread_speedup: single.as_ref().map(|s| e.atom_steps_per_s / s.atom_steps_per_s),
         thread_speedup_by_turns: by_turns,
+        turns: turn_records,
         engine_1thread_state_hash: single.map(|s| s.state_hash),
         machine_thread_speedup: machine,
         machine_throughput_thread_speedup: machine_throughput,

@@ -147,6 +147,33 @@ fn threaded_race_also_runs_one_thread_in_turns_and_both_end_in_the_same_state() 
     assert_eq!(by_turns.len(), 2);
     let (lo, hi) = by_turns.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
     assert!(lo > 0.0 && lo <= speedup * (1.0 + 1e-12) && speedup <= hi * (1.0 + 1e-12), "{speedup} outside {by_turns:?}");
+    // each pair of turns in detail: its speed-up as above, the probes positive, and the
+    // threads' busy and waiting time weighted by the turns' steps (500 and 100) giving the
+    // whole run's (round-off of the per-step means only)
+    let turns = v["turns"].as_array().unwrap();
+    assert_eq!(turns.len(), 2);
+    let steps = [500.0, 100.0];
+    let mut weighted = [[0.0; 2]; 2];
+    for (k, t) in turns.iter().enumerate() {
+        assert_eq!(t["thread_speedup"].as_f64(), Some(by_turns[k]));
+        for key in ["copies_speedup", "machine_throughput_speedup", "one_thread_busy_us_per_step"] {
+            let x = t[key].as_f64().unwrap();
+            assert!(x.is_finite() && x > 0.0, "turn {k}: {key} {x}");
+        }
+        let each = t["busy_wait_us_per_step"].as_array().unwrap();
+        assert_eq!(each.len(), 2);
+        for (w, bw) in weighted.iter_mut().zip(each) {
+            w[0] += steps[k] * bw[0].as_f64().unwrap() / 600.0;
+            w[1] += steps[k] * bw[1].as_f64().unwrap() / 600.0;
+        }
+    }
+    let whole = &v["engine_thread_busy_wait_us_per_step"];
+    for (t, w) in weighted.iter().enumerate() {
+        for c in 0..2 {
+            let x = whole[t][c].as_f64().unwrap();
+            assert!((w[c] - x).abs() <= 1e-9 * x.abs().max(1.0), "thread {t}: turns give {w:?}, the run {whole:?}");
+        }
+    }
     // where the threads' time went: busy and waiting a step, each thread; inside the regions,
     // so together at most the run's wall time a step (the same clock), N over the atom-steps a second
     let wall_us = |key: &str| 4000.0 / v[key].as_f64().unwrap() * 1e6;

@@ -112,6 +112,14 @@ fn race(req: &BenchRequest, against: bool, threads: usize, json: bool) -> crate:
         if let Some((lo, mid, hi)) = bench::spread(&r.thread_speedup_by_turns) {
             println!("  in each pair of turns ({} pairs): least {lo:.2}, median {mid:.2}, most {hi:.2}", r.thread_speedup_by_turns.len());
         }
+        if !r.turns.is_empty() {
+            println!("  turn by turn: speed-up, the {} copies' turn after it, the throughput probe after that, each thread's busy/waiting us a step, the one thread's busy us a step:", r.threads);
+            for (k, t) in r.turns.iter().enumerate() {
+                let threads: Vec<String> = t.busy_wait_us_per_step.iter().map(|[busy, wait]| format!("{busy:.0}/{wait:.0}")).collect();
+                let one = t.one_thread_busy_us_per_step.map_or("-".to_string(), |b| format!("{b:.0}"));
+                println!("    {k:>3}: {:.2}  copies {:.2}  probe {:.2}  threads {}  one {one}", t.thread_speedup, t.copies_speedup, t.machine_throughput_speedup, threads.join(" "));
+            }
+        }
         println!("the threads' first particles at the end (the cut follows their measured speeds): {:?}", r.engine_thread_cut);
         if let (Some(threads), Some(one)) = (&r.engine_thread_busy_wait_us_per_step, r.engine_1thread_busy_us_per_step) {
             let each: Vec<String> = threads.iter().enumerate().map(|(t, [busy, wait])| format!("thread {t} busy {busy:.1} us, waiting {wait:.1} us")).collect();
