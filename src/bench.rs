@@ -180,7 +180,7 @@ impl Tally {
 /// speed-up in 6 of 7 runs, by 0.04-0.12), so each run takes that place in half of its turns.
 pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, threads: usize) -> Result<Turns> {
     let (mut ta, mut tb) = (Tally::new(a, steps), Tally::new(b, steps));
-    let (mut done, mut probes, mut throughput_probes, mut copies, mut b_over_a) = (0, Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut done, mut probes, mut throughput_probes, mut copies) = (0, Vec::new(), Vec::new(), Vec::new());
     let mut free: Vec<Simulation> = (0..threads).map(|_| b.clone().with_execution(Execution::Serial)).collect();
     let (mut free_s, mut by_turn) = (0.0, Vec::new());
     while done < steps {
@@ -194,15 +194,13 @@ pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, 
             tb.run(b, turn)?;
             ta.run(a, turn)?;
         }
-        let speedup = (tb.wall_s - wb) / (ta.wall_s - wa);
-        b_over_a.push(speedup);
         let copies_s = copies_turn(&mut free, turn)?;
         free_s += copies_s;
         probes.push(machine_speedup(threads));
         let throughput = machine_throughput_speedup(threads);
         throughput_probes.push(throughput);
         by_turn.push(TurnRecord {
-            thread_speedup: speedup,
+            thread_speedup: (tb.wall_s - wb) / (ta.wall_s - wa),
             copies_speedup: threads as f64 * (tb.wall_s - wb) / copies_s,
             machine_throughput_speedup: throughput,
             busy_wait_us_per_step: a.list.work.cut.account.per_step_since(&account_a).unwrap_or_default(),
@@ -219,7 +217,6 @@ pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, 
         machine_speedup: mean(&probes),
         machine_throughput_speedup: mean(&throughput_probes),
         copies_speedup: mean(&copies),
-        b_over_a,
         by_turn,
     })
 }
@@ -256,10 +253,8 @@ pub struct Turns {
     /// turn to the last copy's end, the samples included): the engine's ceiling measured the
     /// way the engine is.
     pub copies_in_turns_speedup: f64,
-    /// Each pair of turns' wall time of `b` over that of `a` (a's speed-up in that pair), in
-    /// order: how much the machine moved during the runs.
-    pub b_over_a: Vec<f64>,
-    /// Each pair of turns in detail, in order.
+    /// Each pair of turns in detail, in order; its `thread_speedup` is the wall time of `b` over
+    /// that of `a` (a's speed-up in that pair): how much the machine moved during the runs.
     pub by_turn: Vec<TurnRecord>,
 }
 
@@ -636,7 +631,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         let mut one = sim.clone();
         one.execution = Execution::Serial;
         let turns = run_engines_in_turns(&mut sim, &mut one, req.steps, threads)?;
-        let probes = ([turns.machine_speedup, turns.machine_throughput_speedup], turns.copies_speedup, turns.copies_in_turns_speedup, (turns.b_over_a, turns.by_turn));
+        let probes = ([turns.machine_speedup, turns.machine_throughput_speedup], turns.copies_speedup, turns.copies_in_turns_speedup, turns.by_turn);
         (turns.a, Some((turns.b, probes)))
     } else {
         (run_engine(&mut sim, req.steps)?, None)
@@ -646,9 +641,9 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
     let lammps: Vec<LammpsPair> = before.into_iter().filter_map(|b| after.iter().find(|a| a.ranks == b.ranks).map(|a| LammpsPair::of(b, a))).collect();
     let (single, probes) = single.unzip();
     let one_busy = single.as_ref().and_then(|s| s.thread_busy_wait_us_per_step.as_ref()).and_then(|t| t.first()).map(|t| t[0]);
-    let (machine, machine_throughput, copies, copies_in_turns, (by_turns, turn_records)) = match probes {
+    let (machine, machine_throughput, copies, copies_in_turns, turn_records) = match probes {
         Some(([m, mt], c, ct, t)) => (Some(m), Some(mt), Some(c), Some(ct), t),
-        None => (None, None, None, None, (Vec::new(), Vec::new())),
+        None => (None, None, None, None, Vec::new()),
     };
     let best = lammps.iter().map(|l| l.atom_steps_per_s).fold(f64::NAN, f64::max);
     let get = |r: usize, f: fn(&LammpsPair) -> f64| lammps.iter().find(|l| l.ranks == r).map(f);
@@ -677,7 +672,7 @@ pub fn race(req: &BenchRequest, against_lammps: bool, threads: usize) -> Result<
         ratio_vs_best_lammps: if against_lammps { Some(e.atom_steps_per_s / best) } else { None },
         engine_1thread_atom_steps_per_s: single.as_ref().map(|s| s.atom_steps_per_s),
         thread_speedup: single.as_ref().map(|s| e.atom_steps_per_s / s.atom_steps_per_s),
-        thread_speedup_by_turns: by_turns,
+        thread_speedup_by_turns: turn_records.iter().map(|t| t.thread_speedup).collect(),
         turns: turn_records,
         engine_1thread_state_hash: single.map(|s| s.state_hash),
         machine_thread_speedup: machine,
