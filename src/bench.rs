@@ -172,7 +172,7 @@ impl Tally {
 /// turns of [`TURN_STEPS`]: each turn of one sits next to a turn of the other, so a drift of
 /// the machine's speed over the minutes falls on both alike and their ratio is fair. After
 /// each pair of turns, a turn of `threads` independent copies of `b` at once, one thread each
-/// ([`copies_turn`]), then [`machine_speedup`], [`machine_throughput_speedup`] and
+/// (`copies_turn`), then [`machine_speedup`], [`machine_throughput_speedup`] and
 /// [`copies_speedup`] on `threads` threads.
 /// The pairs alternate their order (a then b, then b then a): the turn right after the probes
 /// may run slower (on the Zen 3 machine with the engine of 8c52cb6, in one process, 24 pairs
@@ -391,7 +391,7 @@ fn throughput_probe_work() {
     std::hint::black_box(a);
 }
 
-/// As [`machine_speedup`], on [`throughput_probe_work`]: what `threads` threads give over one
+/// As [`machine_speedup`], on `throughput_probe_work`: what `threads` threads give over one
 /// where each needs a whole core's arithmetic.
 pub fn machine_throughput_speedup(threads: usize) -> f64 {
     speedup_of(threads, 3, |n| seconds_on_threads(n, || (), |_| throughput_probe_work()))

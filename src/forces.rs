@@ -351,7 +351,7 @@ pub struct PairContext<'a> {
     pub law: ContactLaw,
     pub dt: f64,
     pub advance_history: bool,
-    /// Ask for the lines of the j particles [`PREFETCH_PAIRS`] pairs ahead ([`prefetch_targets`]):
+    /// Ask for the lines of the j particles `PREFETCH_PAIRS` pairs ahead (`prefetch_targets`):
     /// set for systems beyond the last-level cache ([`crate::simulation::Tuning::prefetch_from`]).
     pub prefetch: bool,
 }
@@ -727,7 +727,7 @@ impl Accumulator<'_> {
 /// until then, so the kernel would give them zero force and a zero spring: their springs are
 /// zeroed here and their halo slots cleared, and the pair pass may leave them out without
 /// changing a bit. The caller has stored the
-/// previous candidates' springs back. The test runs a block at a time ([`near_bits`]), the
+/// previous candidates' springs back. The test runs a block at a time (`near_bits`), the
 /// copies follow its bits: per pair this was once a scalar loop that cost about as much as the
 /// kernel itself.
 #[allow(clippy::too_many_arguments)]

@@ -111,7 +111,7 @@ impl PairList {
     }
 
     /// [`PairList::rebuild`] with the cell search and the springs' carry-over split over
-    /// `threads` threads ([`crate::team::on_threads`], the step's kept helpers), each taking a
+    /// `threads` threads (`team::on_threads`, the step's kept helpers), each taking a
     /// range of the sorted particles and their pairs: the pairs come out in the order of their
     /// i either way, so the list is the same for any thread count. The cell keys, the sort and
     /// the permutation stay on the calling thread.

@@ -138,7 +138,7 @@ fn bilinear(z: &[f64], nx: usize, ny: usize, fx: f64, fy: f64) -> f64 {
     (1.0 - u) * (1.0 - v) * at(i, j) + u * (1.0 - v) * at(i + 1, j) + (1.0 - u) * v * at(i, j + 1) + u * v * at(i + 1, j + 1)
 }
 
-/// Marching squares on the grid (x_i, y_j, z[i][j]): line segments of the level set z = c.
+/// Marching squares on the grid (x_i, y_j, `z[i][j]`): line segments of the level set z = c.
 pub fn contour_segments(x: &[f64], y: &[f64], z: &[f64], c: f64) -> Vec<[(f64, f64); 2]> {
     let (nx, ny) = (x.len(), y.len());
     let mut out = Vec::new();
@@ -186,9 +186,9 @@ pub fn contour_segments(x: &[f64], y: &[f64], z: &[f64], c: f64) -> Vec<[(f64, f
 
 /// Fig. 4: tau_jam / t_run over (phi, log10 sigma), bilinear between grid points, with
 /// contour lines at 0.1, 0.3, 0.5, 0.7, 0.9 t_run, the grid points marked, and a colour bar.
-/// `tau` is row-major [phi][sigma]; needs at least 2 phi and 2 sigma.
+/// `tau` is row-major `[phi][sigma]`; needs at least 2 phi and 2 sigma.
 /// With `model`, the model's phase boundaries are drawn over the map: the jammed region
-/// (red) and the metastable region (blue) of [`crate::model::phase_diagram`].
+/// (red) and the metastable region (blue) of [`crate::model::phase_diagram()`].
 pub fn tau_map(
     stem: &Path,
     phis: &[f64],

@@ -90,7 +90,7 @@ impl Particles {
         idx
     }
 
-    /// Reorder all arrays by `order` (new index k holds old particle order[k]).
+    /// Reorder all arrays by `order` (new index k holds old particle `order[k]`).
     pub fn permute(&mut self, order: &[usize]) {
         fn apply<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
             let old = std::mem::take(v);

@@ -1,7 +1,7 @@
 //! The step driver: many velocity-Verlet steps in one parallel region.
 //!
 //! A region runs on the calling thread and `threads - 1` helper threads, which are kept from
-//! one region to the next and spin a while before they sleep ([`on_threads`]; a new thread for
+//! one region to the next and spin a while before they sleep (`on_threads`; a new thread for
 //! each region cost about 150 us of its 10 ms). Each thread owns one
 //! fixed range of the particles and one of the pairs for the whole region (so its data stays
 //! in its core's cache); the cut follows the threads' measured speeds from one list build to
@@ -10,7 +10,7 @@
 //! 1. after the barrier, the pair pass over its contact candidates ([`forces::pair_piece`]),
 //!    after choosing them again when the particles have moved enough
 //!    ([`forces::contact_candidates`]): first the candidates that cross to a higher piece,
-//!    then a signal ([`PassSignals`]), then the others (halfway through them, once the threads
+//!    then a signal (`PassSignals`), then the others (halfway through them, once the threads
 //!    below have signalled, a prefetch of the lines of its halo slots and records, which those
 //!    threads wrote or read: without it the halo close of thread 1 took 3 µs a step longer);
 //! 2. once the threads below it have signalled (thread 0 does not wait), its halo particles'
@@ -43,7 +43,7 @@
 //! Every pair and particle is computed by the same arithmetic whoever owns it, so the result
 //! is bit-identical for any thread count. A region ends when its steps are done, when the
 //! displacement criterion asks for a list build (done by the caller between regions, its cell
-//! search and spring carry-over split over the same threads by [`on_threads`], after which the
+//! search and spring carry-over split over the same threads by `on_threads`, after which the
 //! caller resumes the step at its pair pass), or when a state is not finite (read after
 //! the next barrier, so a region that stops there has also opened the next step). Spin
 //! barriers cost well under a microsecond; a thread wake-up per pass (a thread pool's
@@ -93,7 +93,7 @@ pub struct Region {
 /// pair and particle is computed by the same arithmetic whoever owns it), so it follows the
 /// threads' measured speed: at each new list build, when the contact candidates and halo
 /// targets are made anew anyway, each thread's share moves halfway towards the one that would
-/// have given every thread the same busy time since the last cut ([`rebalanced`]). Until the
+/// have given every thread the same busy time since the last cut (`rebalanced`). Until the
 /// pass's frames were aligned (`forces::align_frame!`) the kept helper thread ran its pairs 4-25 %
 /// slower than the calling thread (docs/speed-log.md, fifteenth and twenty-ninth sessions); a
 /// virtual core still slows at times.
@@ -162,7 +162,7 @@ pub enum CutMode {
     Measured,
     /// Equal shares (for comparisons).
     Even,
-    /// These shares of the particles, one per thread, aligned to [`CUT_ALIGN`] (for tests: the
+    /// These shares of the particles, one per thread, aligned to `CUT_ALIGN` (for tests: the
     /// result must not depend on them).
     Shares(Vec<f64>),
 }
@@ -311,7 +311,7 @@ impl SpinBarrier {
 
     /// [`SpinBarrier::wait`] by party `party` (0..parties), which yields the core at once
     /// instead of spinning when another party was last seen on its CPU
-    /// ([`SpinBarrier::spin_limit_for`]).
+    /// (`SpinBarrier::spin_limit_for`).
     pub fn wait_as(&self, party: usize) {
         self.wait_spinning(self.spin_limit_for(party));
     }
@@ -965,7 +965,7 @@ const STATE_BYTES_PER_PARTICLE: usize = 608;
 const ASSUMED_LAST_LEVEL_CACHE: usize = 32 << 20;
 
 /// The systems whose state outgrows the last-level cache (CPU 0's, from sysfs;
-/// [`ASSUMED_LAST_LEVEL_CACHE`] where there is none): 55188 particles and more with a 32 MiB
+/// `ASSUMED_LAST_LEVEL_CACHE` where there is none): 55188 particles and more with a 32 MiB
 /// L3. From there on, by default, the pair pass prefetches ([`PairContext::prefetch`]) and
 /// closes each particle as soon as its pairs are done, while its record and forces are in
 /// cache, instead of in a pass of its own (the sweep). The bits are the same either way. In

@@ -150,7 +150,7 @@ impl Check {
     }
 }
 
-/// A LAMMPS fixture read back (reference/SCENES.md 3). Per-atom arrays are [frame][atom],
+/// A LAMMPS fixture read back (reference/SCENES.md 3). Per-atom arrays are `[frame][atom]`,
 /// atoms in ascending id order.
 #[derive(Clone, Debug)]
 pub struct Fixture {

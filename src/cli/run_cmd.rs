@@ -13,7 +13,7 @@ pub struct RunArgs {
     /// A TOML configuration file or the name of a preset (`fricjam preset list`).
     #[arg(required_unless_present = "resume")]
     pub config: Option<String>,
-    /// Output directory (default: runs/<preset or file stem>).
+    /// Output directory (default: runs/PRESET, or runs/STEM for a configuration file STEM.toml).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Continue the run in DIR from its checkpoints (uses DIR/config.toml).

@@ -472,7 +472,7 @@ pub struct Series {
     /// Slab centres (of the measuring region between the innermost wall centres), measured
     /// from the bottom wall's centre line.
     pub profile_y: Vec<f64>,
-    /// Row-major [window][slab].
+    /// Row-major `[window][slab]`.
     pub vx_profile: Vec<f64>,
     pub sigma_profile: Vec<f64>,
 }
@@ -777,7 +777,7 @@ fn mean_sem(v: &[f64]) -> (f64, f64) {
 
 /// Whether a flowing part is steady: its drift (mean of the second half less mean of the first,
 /// over the mean) and whether that difference is within 3 of its standard errors (each half's,
-/// [`mean_sem`], combined): a steady series fails that about 0.3 % of the time. NaN and false
+/// `mean_sem`, combined): a steady series fails that about 0.3 % of the time. NaN and false
 /// for fewer than 4 samples or a zero mean.
 pub fn flow_drift(v: &[f64]) -> (f64, bool) {
     if v.len() < 4 {
