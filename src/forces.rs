@@ -122,7 +122,7 @@ pub struct Kinematics {
     pub vy: SharedF64,
     pub omega: SharedF64,
     pub radius: SharedF64,
-    /// The half-kick factors of the region's run ([`ParticlePiece::set_kick_factors`]), in the
+    /// The half-kick factors of the region's run ([`ParticlePiece::kick_factors`]), in the
     /// line's last 16 bytes: the close reads them with the motion it loads from the line.
     pub kick_v: SharedF64,
     pub kick_omega: SharedF64,
@@ -1237,6 +1237,27 @@ mod lanes {
         grouped
     }
 
+    /// [`super::store_records`] four particles at a time (two 4 x 4 transposes, two 256-bit
+    /// stores a record); returns how many it stored (a multiple of 4).
+    #[inline(always)]
+    pub unsafe fn store_records(records: &[Kinematics], fields: [&[f64]; 8]) -> usize {
+        let k = fields.iter().fold(records.len(), |k, a| k.min(a.len()));
+        let grouped = k / WIDTH * WIDTH;
+        for q in (0..grouped).step_by(WIDTH) {
+            // SAFETY (caller): no other thread reads or writes these records now (as in
+            // store_motion); a record is 64-byte aligned
+            let load = |f: usize| _mm256_loadu_pd(fields[f][q..q + WIDTH].as_ptr());
+            let motion = transpose([load(0), load(1), load(2), load(3)]);
+            let rest = transpose([load(4), load(5), load(6), load(7)]);
+            for l in 0..WIDTH {
+                let r = (&records[q + l] as *const Kinematics).cast::<f64>().cast_mut();
+                _mm256_store_pd(r, motion[l]);
+                _mm256_store_pd(r.add(4), rest[l]);
+            }
+        }
+        grouped
+    }
+
     /// The inverse of [`store_motion`], with the kick factors: x, y, vx, vy, omega and the
     /// factors of the records into `motion`, four particles at a time (two 4 x 4 transposes);
     /// returns how many it loaded (a multiple of 4).
@@ -1742,6 +1763,24 @@ pub fn store_motion(records: &[Kinematics], x: &[f64], y: &[f64], vx: &[f64], vy
     }
 }
 
+/// The whole records `records[q]` from `fields`: x, y, vx, vy, omega, radius, kick_v and
+/// kick_omega, each at least as long as `records`.
+pub fn store_records(records: &[Kinematics], fields: [&[f64]; 8]) {
+    let k = records.len();
+    let fields = fields.map(|a| &a[..k]);
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    let from = 0;
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    // SAFETY: AVX2 is enabled for the whole build; the slices above bound every index
+    let from = unsafe { lanes::store_records(records, fields) };
+    let [x, y, vx, vy, om, rad, kick_v, kick_omega] = fields;
+    for q in from..k {
+        records[q].store(x[q], y[q], vx[q], vy[q], om[q], rad[q]);
+        records[q].kick_v.set(kick_v[q]);
+        records[q].kick_omega.set(kick_omega[q]);
+    }
+}
+
 /// The inverse of [`store_motion`], with the kick factors: each record's x, y, vx, vy,
 /// omega, kick_v and kick_omega into the seven arrays of `motion`, in that order.
 pub fn load_motion(records: &[Kinematics], motion: [&mut [f64]; 7]) {
@@ -1821,26 +1860,39 @@ impl<'a> ParticlePiece<'a> {
         }
     }
 
-    /// The half-kick factors of velocity Verlet for this piece's particles, dtf / m and
-    /// (dtf / inertia factor) / (r^2 m) with dtf = dt/2 (LAMMPS `nve/sphere`): the same IEEE
-    /// values the integrator would compute each step, computed once for a run of steps. A wall
-    /// disk's are zero: forces do not move it (a kick adds +-0 to its velocity, which is +0 or
-    /// a nonzero wall velocity, so it stays as it is), and the drift moves it at the velocity
-    /// its wall gives it. They go into the piece's kinematics records, where the closes and
-    /// openings of the run read them.
-    pub fn set_kick_factors(&self, dt: f64, kin: &[Kinematics]) {
+    /// The half-kick factors of velocity Verlet for this piece's particles `range` (local
+    /// indices), dtf / m and (dtf / inertia factor) / (r^2 m) with dtf = dt/2 (LAMMPS
+    /// `nve/sphere`), into `kick_v` and `kick_omega` (one each a particle of the range): the same
+    /// IEEE values the integrator would compute each step, computed once for a run of steps. A
+    /// wall disk's are zero: forces do not move it (a kick adds +-0 to its velocity, which is +0
+    /// or a nonzero wall velocity, so it stays as it is), and the drift moves it at the velocity
+    /// its wall gives it. A region's start puts them into the piece's kinematics records
+    /// ([`crate::integrator::start_piece`]), where the closes and openings of its steps read them.
+    pub fn kick_factors(&self, dt: f64, range: std::ops::Range<usize>, kick_v: &mut [f64], kick_omega: &mut [f64]) {
         let dtf = 0.5 * dt;
-        let k = self.len();
-        let (mass, inf, rad, role) = (&self.mass[..k], &self.inertia_factor[..k], &self.radius[..k], &self.role[..k]);
+        let k = range.len();
+        let (mass, inf, rad, role) = (&self.mass[range.clone()], &self.inertia_factor[range.clone()], &self.radius[range.clone()], &self.role[range]);
+        let (kick_v, kick_omega) = (&mut kick_v[..k], &mut kick_omega[..k]);
         // both factors for every particle, then the choice (a division that is not kept traps
-        // nothing): with no branch around them the divisions vectorise (every region starts
-        // with this; its start on one thread of the race's scene went from 23 to 20 us)
-        for ((((record, &m), &i), &r), &role) in kin[self.base..self.base + k].iter().zip(mass).zip(inf).zip(rad).zip(role) {
+        // nothing): with no branch around them, and plain arrays to write, the divisions
+        // vectorise (into the records' atomics they did not: 35 of a one-step region's 190 us on
+        // one thread of the race's scene)
+        for q in 0..k {
+            let (m, i, r) = (mass[q], inf[q], rad[q]);
             let factors = [dtf / m, (dtf / i) / (r * r * m)];
-            let [v, omega] = if role == Role::Bulk { factors } else { [0.0, 0.0] };
-            record.kick_v.set(v);
-            record.kick_omega.set(omega);
+            let [v, omega] = if role[q] == Role::Bulk { factors } else { [0.0, 0.0] };
+            kick_v[q] = v;
+            kick_omega[q] = omega;
         }
+    }
+
+    /// The whole records of this piece's particles `range` (local indices): the motion and
+    /// radius from the arrays, the kick factors from `kick_v` and `kick_omega` (one each a
+    /// particle of the range).
+    pub fn store_records(&self, kin: &[Kinematics], range: std::ops::Range<usize>, kick_v: &[f64], kick_omega: &[f64]) {
+        let records = &kin[self.base + range.start..self.base + range.end];
+        let fields = [&self.x[range.clone()], &self.y[range.clone()], &self.vx[range.clone()], &self.vy[range.clone()], &self.omega[range.clone()], &self.radius[range], kick_v, kick_omega];
+        store_records(records, fields);
     }
 
     /// Cut `p` into the consecutive pieces `starts[t]..starts[t + 1]` (ascending, from 0 to the
@@ -2394,6 +2446,29 @@ mod motion_tests {
                 assert_eq!(got, &want, "field {field}, {k} records");
             }
             assert!(records.iter().enumerate().all(|(q, r)| r.radius.get() == value(5, q)), "the radii, {k} records");
+        }
+    }
+
+    /// A region's start writes every field of every record: what `store_records` writes over
+    /// records holding other values comes back field by field, in and beyond the groups of four.
+    #[test]
+    fn store_records_writes_every_field() {
+        for k in [0, 1, 3, 4, 5, 8, 11] {
+            let value = |field: usize, q: usize| (10 * field + q) as f64 + 0.5;
+            let records: Vec<Kinematics> = (0..k).map(|_| Kinematics::default()).collect();
+            for r in &records {
+                r.store(-1.0, -1.0, -1.0, -1.0, -1.0, -1.0);
+                r.kick_v.set(-1.0);
+                r.kick_omega.set(-1.0);
+            }
+            let fields: Vec<Vec<f64>> = (0..8).map(|field| (0..k).map(|q| value(field, q)).collect()).collect();
+            super::store_records(&records, std::array::from_fn(|f| &fields[f][..]));
+            for (q, r) in records.iter().enumerate() {
+                let [x, y, vx, vy] = r.position_velocity();
+                let got = [x, y, vx, vy, r.omega.get(), r.radius.get(), r.kick_v.get(), r.kick_omega.get()];
+                let want: Vec<f64> = (0..8).map(|field| value(field, q)).collect();
+                assert_eq!(got.to_vec(), want, "record {q} of {k}");
+            }
         }
     }
 }

@@ -2,10 +2,10 @@
 //! disc`: half kick of v and omega, drift of x, (forces), half kick. The forces of a step see
 //! the new positions and the half-step velocities. The serial passes move only [`Role::Bulk`]
 //! particles (walls are moved by their protocol); the engine's passes over a thread's piece
-//! ([`open_piece`], [`close_piece`]) move all alike, a wall disk with zero kick factors
-//! ([`ParticlePiece::set_kick_factors`]), so that it drifts at the velocity its wall gave it.
+//! ([`start_piece`], [`close_piece`]) move all alike, a wall disk with zero kick factors
+//! ([`ParticlePiece::kick_factors`]), so that it drifts at the velocity its wall gave it.
 
-use crate::forces::{load_motion, store_motion, take_sums, ForceSum, Kinematics, ParticlePiece};
+use crate::forces::{load_motion, store_motion, take_sums, Kinematics, ParticlePiece};
 use crate::state::{Particles, Role};
 
 /// v += dt/2 F/m, x += dt v, omega += dt/2 T/I.
@@ -59,26 +59,37 @@ pub struct Displacements {
     pub candidates: f64,
 }
 
-/// The opening of a step on one thread's piece, [`first_half`] with the piece's kick factors:
-/// then the kinematics records the pair pass reads, and the displacements.
-pub fn open_piece(p: &mut ParticlePiece, dt: f64, opening: &Opening, kin: &[Kinematics]) -> Displacements {
+/// A region's start on one thread's piece: the kick factors of its steps
+/// ([`ParticlePiece::kick_factors`]) and, with `opening`, the opening of its first step
+/// ([`first_half`] with those factors), then the whole kinematics records the pair pass reads,
+/// stretch by stretch in one pass; with `opening`, the displacements. Without it (the first
+/// step's opening was done before a list build) the records only.
+pub fn start_piece(p: &mut ParticlePiece, dt: f64, opening: Option<&Opening>, kin: &[Kinematics]) -> Option<Displacements> {
     let k = p.len();
-    let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
-    let (fx, fy, tq) = (&p.fx[..k], &p.fy[..k], &p.torque[..k]);
-    let records = &kin[p.base..p.base + k];
-    for q in 0..k {
-        let (dtfm, dtirotate) = (records[q].kick_v.get(), records[q].kick_omega.get());
-        vx[q] += dtfm * fx[q];
-        vy[q] += dtfm * fy[q];
-        x[q] += dt * vx[q];
-        y[q] += dt * vy[q];
-        om[q] += dtirotate * tq[q];
+    let (mut kick_v, mut kick_omega) = ([0.0; CLOSE_STRETCH], [0.0; CLOSE_STRETCH]);
+    for from in (0..k).step_by(CLOSE_STRETCH) {
+        let to = k.min(from + CLOSE_STRETCH);
+        let (kick_v, kick_omega) = (&mut kick_v[..to - from], &mut kick_omega[..to - from]);
+        p.kick_factors(dt, from..to, kick_v, kick_omega);
+        if opening.is_some() {
+            let (x, y, vx, vy, om) = (&mut p.x[from..to], &mut p.y[from..to], &mut p.vx[from..to], &mut p.vy[from..to], &mut p.omega[from..to]);
+            let (fx, fy, tq) = (&p.fx[from..to], &p.fy[from..to], &p.torque[from..to]);
+            for q in 0..to - from {
+                let (dtfm, dtirotate) = (kick_v[q], kick_omega[q]);
+                vx[q] += dtfm * fx[q];
+                vy[q] += dtfm * fy[q];
+                x[q] += dt * vx[q];
+                y[q] += dt * vy[q];
+                om[q] += dtirotate * tq[q];
+            }
+        }
+        p.store_records(kin, from..to, kick_v, kick_omega);
     }
-    finish_opening(p, opening, kin)
+    opening.map(|o| displacements(p, o))
 }
 
 /// The close of a step on one thread's piece ([`second_half`] with the piece's kick factors,
-/// after the halo sums) and, with `next`, the opening of the next step ([`open_piece`]) in the
+/// after the halo sums) and, with `next`, the opening of the next step (as [`start_piece`]'s) in the
 /// same pass: the same operations on each particle in the same order, one pass over the arrays
 /// instead of two. The motion comes from the piece's kinematics records, which hold it in a
 /// region of steps (the usual case, [`close_and_open`], leaves the arrays as they were at the
@@ -93,33 +104,41 @@ pub fn close_piece(p: &mut ParticlePiece, dt: f64, next: Option<&Opening>, kin: 
         let (finite, moved) = close_and_open(p, dt, list, candidates, kin, 0..k, &mut CloseStretch::default());
         return (finite, Some(moved));
     }
-    // the rare case (a region's last step, no reference yet): on the arrays
-    p.load_motion(kin);
-    let (x, y, vx, vy, om) = (&mut p.x[..k], &mut p.y[..k], &mut p.vx[..k], &mut p.vy[..k], &mut p.omega[..k]);
-    let sums = &p.sums[..k];
+    // a region's last step (or no reference yet): on the arrays, which then hold the motion
+    // and the forces; stretch by stretch, the motion and kick factors from the records in 4 x 4
+    // transposes, so that the loop vectorises (it read the records' atomics one by one: 60 of a
+    // one-step region's 190 us on one thread of the race's scene, with the loads and the forces)
+    p.store_forces();
     let records = &kin[p.base..p.base + k];
     let open = next.is_some();
-    let mut finite = true;
-    for q in 0..k {
-        let (dtfm, dtirotate) = (records[q].kick_v.get(), records[q].kick_omega.get());
-        let ForceSum { fx, fy, torque, .. } = sums[q];
-        vx[q] += dtfm * fx;
-        vy[q] += dtfm * fy;
-        om[q] += dtirotate * torque;
-        // v * 0 is 0 for finite v, NaN otherwise (the test of Simulation::check_finite)
-        finite &= vx[q] * 0.0 + vy[q] * 0.0 + om[q] * 0.0 == 0.0;
-        if open {
-            vx[q] += dtfm * fx;
-            vy[q] += dtfm * fy;
-            x[q] += dt * vx[q];
-            y[q] += dt * vy[q];
-            om[q] += dtirotate * torque;
+    let mut bad = 0u8;
+    let (mut kick_v, mut kick_omega) = ([0.0; CLOSE_STRETCH], [0.0; CLOSE_STRETCH]);
+    for from in (0..k).step_by(CLOSE_STRETCH) {
+        let to = k.min(from + CLOSE_STRETCH);
+        let (x, y, vx, vy, om) = (&mut p.x[from..to], &mut p.y[from..to], &mut p.vx[from..to], &mut p.vy[from..to], &mut p.omega[from..to]);
+        let (kick_v, kick_omega) = (&mut kick_v[..to - from], &mut kick_omega[..to - from]);
+        load_motion(&records[from..to], [&mut *x, &mut *y, &mut *vx, &mut *vy, &mut *om, &mut *kick_v, &mut *kick_omega]);
+        let (fx, fy, tq) = (&p.fx[from..to], &p.fy[from..to], &p.torque[from..to]);
+        for q in 0..to - from {
+            let (dtfm, dtirotate) = (kick_v[q], kick_omega[q]);
+            vx[q] += dtfm * fx[q];
+            vy[q] += dtfm * fy[q];
+            om[q] += dtirotate * tq[q];
+            // v * 0 is 0 for finite v, NaN otherwise (the test of Simulation::check_finite)
+            bad |= (vx[q] * 0.0 + vy[q] * 0.0 + om[q] * 0.0 != 0.0) as u8;
+            if open {
+                vx[q] += dtfm * fx[q];
+                vy[q] += dtfm * fy[q];
+                x[q] += dt * vx[q];
+                y[q] += dt * vy[q];
+                om[q] += dtirotate * tq[q];
+            }
         }
     }
     if open {
         p.clear_forces();
     }
-    (finite, next.map(|o| finish_opening(p, o, kin)))
+    (bad == 0, next.map(|o| finish_opening(p, o, kin)))
 }
 
 /// Particles per stretch of [`close_and_open`]: its arrays and force sums (18 f64 a particle) and records
@@ -208,6 +227,11 @@ impl Displacements {
 
 fn finish_opening(p: &ParticlePiece, opening: &Opening, kin: &[Kinematics]) -> Displacements {
     p.store_kinematics(kin);
+    displacements(p, opening)
+}
+
+/// The displacements of the piece's positions from the opening's references.
+fn displacements(p: &ParticlePiece, opening: &Opening) -> Displacements {
     let max_u2 = |r: Option<(&[f64], &[f64], f64)>, none: f64| r.map_or(none, |r| crate::neighbours::max_displacement2(p.x, p.y, r));
     Displacements { list: max_u2(opening.list, 0.0), candidates: max_u2(opening.candidates, f64::INFINITY) }
 }

@@ -612,7 +612,6 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         };
         // the candidates' springs live in their dense arrays during the region
         candidates.load_springs(springs);
-        piece.set_kick_factors(dt, kin);
         // all threads running before the first spin wait (a new thread may wait in the queue of
         // a spinning one's core for milliseconds)
         barrier.wait_yielding();
@@ -640,7 +639,7 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
         let (mut boxes, mut moved) = if resume_mid {
             // pass 1 was done before the list was rebuilt (particles sorted, wrapped): refresh
             // the records
-            piece.store_kinematics(kin);
+            integrator::start_piece(&mut piece, dt, None, kin);
             let next = if lag { plan(&b).1 } else { b.clone() };
             ((b.clone(), next), None)
         } else {
@@ -648,8 +647,8 @@ pub fn run_region(sim: &mut Simulation, steps: u64, threads: usize, resume_mid: 
             if let Some(top) = top.as_mut() {
                 open_wall(&mut piece, top, &mut boxes);
             }
-            let moved = integrator::open_piece(&mut piece, dt, &opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o))), kin);
-            (boxes, Some(moved))
+            let moved = integrator::start_piece(&mut piece, dt, Some(&opening(&boxes.0, piece_reference, offset_s.map(|o| (&xs[..], &ys[..], o)))), kin);
+            (boxes, moved)
         };
         // the sweep's closes share one scratch stretch
         let mut stretch = Box::<integrator::CloseStretch>::default();
