@@ -1277,19 +1277,22 @@ mod lanes {
         grouped
     }
 
-    /// [`super::take_sums`] four particles at a time (a 4 x 4 transpose); returns how many it
-    /// took (a multiple of 4).
+    /// [`super::take_sums`] (`ZERO`) and [`super::copy_sums`] four particles at a time (a 4 x 4
+    /// transpose); returns how many it took (a multiple of 4). The first `k` slots from `sums`
+    /// are read, and with `ZERO` zeroed.
     #[inline(always)]
-    pub unsafe fn take_sums(sums: &mut [ForceSum], fx: &mut [f64], fy: &mut [f64], torque: &mut [f64]) -> usize {
-        let k = sums.len().min(fx.len()).min(fy.len()).min(torque.len());
+    pub unsafe fn sums_into<const ZERO: bool>(sums: *mut ForceSum, k: usize, fx: &mut [f64], fy: &mut [f64], torque: &mut [f64]) -> usize {
+        let k = k.min(fx.len()).min(fy.len()).min(torque.len());
         let grouped = k / WIDTH * WIDTH;
         for q in (0..grouped).step_by(WIDTH) {
             // a slot is 32-byte aligned and holds four f64; q + 3 < k
-            let base = sums.as_mut_ptr().add(q);
+            let base = sums.add(q);
             let at = |l: usize| base.add(l).cast::<f64>();
             let [sx, sy, st, _] = transpose([_mm256_load_pd(at(0)), _mm256_load_pd(at(1)), _mm256_load_pd(at(2)), _mm256_load_pd(at(3))]);
-            for l in 0..WIDTH {
-                _mm256_store_pd(at(l), _mm256_setzero_pd());
+            if ZERO {
+                for l in 0..WIDTH {
+                    _mm256_store_pd(at(l), _mm256_setzero_pd());
+                }
             }
             _mm256_storeu_pd(fx[q..q + WIDTH].as_mut_ptr(), sx);
             _mm256_storeu_pd(fy[q..q + WIDTH].as_mut_ptr(), sy);
@@ -1810,11 +1813,28 @@ pub fn take_sums(sums: &mut [ForceSum], forces: [&mut [f64]; 3]) {
     #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
     let from = 0;
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-    // SAFETY: AVX2 is enabled for the whole build; the slices above bound every index
-    let from = unsafe { lanes::take_sums(sums, fx, fy, tq) };
+    // SAFETY: AVX2 is enabled for the whole build; the slices above bound every index, and the
+    // sums are borrowed mutably
+    let from = unsafe { lanes::sums_into::<true>(sums.as_mut_ptr(), k, fx, fy, tq) };
     for q in from..k {
         (fx[q], fy[q], tq[q]) = (sums[q].fx, sums[q].fy, sums[q].torque);
         sums[q] = ForceSum::default();
+    }
+}
+
+/// The force sums into the arrays of `forces` (fx, fy, torque; at least as long), the sums as
+/// they were.
+pub fn copy_sums(sums: &[ForceSum], forces: [&mut [f64]; 3]) {
+    let k = sums.len();
+    let [fx, fy, tq] = forces.map(|a| &mut a[..k]);
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    let from = 0;
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    // SAFETY: AVX2 is enabled for the whole build; the slices above bound every index; without
+    // ZERO nothing is written through the pointer
+    let from = unsafe { lanes::sums_into::<false>(sums.as_ptr().cast_mut(), k, fx, fy, tq) };
+    for q in from..k {
+        (fx[q], fy[q], tq[q]) = (sums[q].fx, sums[q].fy, sums[q].torque);
     }
 }
 
@@ -1972,10 +1992,7 @@ impl<'a> ParticlePiece<'a> {
     /// region, for what reads the particles).
     pub fn store_forces(&mut self) {
         let k = self.len();
-        let (fx, fy, tq, sums) = (&mut self.fx[..k], &mut self.fy[..k], &mut self.torque[..k], &self.sums[..k]);
-        for (q, s) in sums.iter().enumerate() {
-            (fx[q], fy[q], tq[q]) = (s.fx, s.fy, s.torque);
-        }
+        copy_sums(&self.sums[..k], [&mut self.fx[..k], &mut self.fy[..k], &mut self.torque[..k]]);
     }
 
     /// The accumulator of a pair pass onto this piece.
