@@ -194,14 +194,15 @@ pub fn run_engines_in_turns(a: &mut Simulation, b: &mut Simulation, steps: u64, 
             tb.run(b, turn)?;
             ta.run(a, turn)?;
         }
+        let (turn_a, turn_b) = (ta.wall_s - wa, tb.wall_s - wb);
         let copies_s = copies_turn(&mut free, turn)?;
         free_s += copies_s;
         probes.push(machine_speedup(threads));
         let throughput = machine_throughput_speedup(threads);
         throughput_probes.push(throughput);
         by_turn.push(TurnRecord {
-            thread_speedup: (tb.wall_s - wb) / (ta.wall_s - wa),
-            copies_speedup: threads as f64 * (tb.wall_s - wb) / copies_s,
+            thread_speedup: turn_b / turn_a,
+            copies_speedup: threads as f64 * turn_b / copies_s,
             machine_throughput_speedup: throughput,
             busy_wait_us_per_step: a.list.work.cut.account.per_step_since(&account_a).unwrap_or_default(),
             one_thread_busy_us_per_step: b.list.work.cut.account.per_step_since(&account_b).and_then(|t| t.first().map(|t| t[0])),

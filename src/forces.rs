@@ -1746,8 +1746,8 @@ fn slot_sum(slots: &[SharedF64], from: usize, to: usize) -> (f64, f64, f64) {
 }
 
 /// The records `records[q]` of particles with these positions, velocities and spins: what the
-/// pair pass reads after a drift. The radii stay (a region's first opening stored them, and
-/// they do not change within a region).
+/// pair pass reads after a drift. The radii stay (a region's start stored them,
+/// [`crate::integrator::start_piece`], and they do not change within a region).
 pub fn store_motion(records: &[Kinematics], x: &[f64], y: &[f64], vx: &[f64], vy: &[f64], omega: &[f64]) {
     let k = records.len();
     let (x, y, vx, vy, om) = (&x[..k], &y[..k], &vx[..k], &vy[..k], &omega[..k]);

@@ -160,7 +160,7 @@ pub fn close_and_open(p: &mut ParticlePiece, dt: f64, (x0, y0, strain0): (&[f64]
     let k = p.len();
     let sums = &mut p.sums[..k];
     let (x0, y0, xs, ys) = (&x0[..k], &y0[..k], &xs[..k], &ys[..k]);
-    // the region's first opening stored the radii, its start the kick factors
+    // the region's start stored the radii and the kick factors (start_piece)
     let records = &kin[p.base..p.base + k];
     // the maxima as bit patterns: a sum of squares is +0, positive or NaN, and the bits of
     // non-negative doubles order as their values; an integer max vectorises, f64::max does not
